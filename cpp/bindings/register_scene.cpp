@@ -1,0 +1,197 @@
+// Bindings: the prepared Scene and batched ray casting.
+#include <cmath>
+
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include "array_util.hpp"
+#include "cdray/scene.hpp"
+
+namespace cdray::bindings {
+
+namespace {
+
+using Rays = py::array_t<double, py::array::c_style | py::array::forcecast>;
+
+glm::dmat4 affine_of(const py::array_t<double, py::array::c_style | py::array::forcecast>& a) {
+    if (a.ndim() != 2 || a.shape(0) != 4 || a.shape(1) != 4)
+        throw InvalidArgument("affine must be a 4x4 matrix, got shape " + shape_str(a));
+    glm::dmat4 M(1.0);
+    for (int r = 0; r < 4; ++r)
+        for (int c = 0; c < 4; ++c) M[c][r] = a.at(r, c);
+    return M;
+}
+
+// The Scene plus a reference to the caller's array (gray scenes read its samples).
+struct PyScene {
+    Scene scene;
+    py::object source;
+};
+
+// (N, 3) or (3,) float rays -> (N, 3) float64, checked.
+Rays rays_of(const py::object& obj, const char* what) {
+    Rays a = Rays::ensure(obj);
+    if (!a) throw InvalidArgument(std::string(what) + " must be a float array of shape (N, 3)");
+    if (a.ndim() == 1 && a.shape(0) == 3) a = a.reshape({py::ssize_t(1), py::ssize_t(3)});
+    if (a.ndim() != 2 || a.shape(1) != 3)
+        throw InvalidArgument(std::string(what) + " must have shape (N, 3), got " + shape_str(a));
+    return a;
+}
+
+// A scalar or (N,) per-ray bound.
+struct Bound {
+    double scalar = 0.0;
+    bool per_ray = false;  // note: a default-constructed py::array_t is an empty array, not null
+    py::array_t<double, py::array::c_style | py::array::forcecast> array;
+    const double* ptr() const { return per_ray ? array.data() : nullptr; }
+};
+
+Bound bound_of(const py::object& obj, py::ssize_t n, const char* what) {
+    Bound b;
+    if (py::isinstance<py::float_>(obj) || py::isinstance<py::int_>(obj)) {
+        b.scalar = obj.cast<double>();
+        return b;
+    }
+    auto a = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(obj);
+    if (!a) throw InvalidArgument(std::string(what) + " must be a number or an array of shape (N,)");
+    if (a.ndim() == 0) {
+        b.scalar = a.at();
+        return b;
+    }
+    if (a.ndim() != 1 || a.shape(0) != n)
+        throw InvalidArgument(std::string(what) + " must have shape (" + std::to_string(n) + ",), got " + shape_str(a));
+    b.array = a;
+    b.per_ray = true;
+    return b;
+}
+
+py::tuple cast_rays(const PyScene& self, const py::object& origins_obj, const py::object& directions_obj,
+                    const std::string& algorithm, const py::object& t_min_obj, const py::object& t_max_obj,
+                    int threads, bool clip_to_objects) {
+    const Algorithm algo = parse_algorithm(algorithm);
+    Rays origins = rays_of(origins_obj, "origins");
+    Rays directions = rays_of(directions_obj, "directions");
+    const py::ssize_t n = origins.shape(0);
+    if (directions.shape(0) != n)
+        throw InvalidArgument("origins and directions differ in length: " + std::to_string(n) + " vs " +
+                              std::to_string(directions.shape(0)));
+    if (threads < 0) throw InvalidArgument("threads must be >= 1 (or None for all cores)");
+    const Bound t_min = bound_of(t_min_obj, n, "t_min"), t_max = bound_of(t_max_obj, n, "t_max");
+    const double* o = origins.data();
+    const double* d = directions.data();
+    for (py::ssize_t i = 0; i < n; ++i) {
+        const double* oi = o + 3 * i;
+        const double* di = d + 3 * i;
+        if (!(std::isfinite(oi[0]) && std::isfinite(oi[1]) && std::isfinite(oi[2])))
+            throw InvalidArgument("origins[" + std::to_string(i) + "] is not finite");
+        if (!(std::isfinite(di[0]) && std::isfinite(di[1]) && std::isfinite(di[2])))
+            throw InvalidArgument("directions[" + std::to_string(i) + "] is not finite");
+        if (di[0] == 0.0 && di[1] == 0.0 && di[2] == 0.0)
+            throw InvalidArgument("directions[" + std::to_string(i) + "] has zero length");
+        const double lo = t_min.ptr() ? t_min.ptr()[i] : t_min.scalar;
+        const double hi = t_max.ptr() ? t_max.ptr()[i] : t_max.scalar;
+        if (!(lo >= 0.0) || std::isinf(lo))
+            throw InvalidArgument("t_min must be finite and >= 0, got " + std::to_string(lo) + " for ray " + std::to_string(i));
+        if (!(hi >= lo))
+            throw InvalidArgument("t_max must be >= t_min (inf allowed), got " + std::to_string(hi) + " for ray " + std::to_string(i));
+    }
+    py::array_t<bool> hit(n);
+    py::array_t<double> t(n);
+    py::array_t<double> position({n, py::ssize_t(3)}), normal({n, py::ssize_t(3)});
+    py::array_t<std::int32_t> label(n);
+    py::array_t<std::int64_t> voxel({n, py::ssize_t(3)});
+    py::array_t<std::uint32_t> steps(n);
+    HitBuffers out;
+    out.hit = reinterpret_cast<std::uint8_t*>(hit.mutable_data());
+    out.t = t.mutable_data();
+    out.position = position.mutable_data();
+    out.normal = normal.mutable_data();
+    out.label = label.mutable_data();
+    out.voxel = voxel.mutable_data();
+    out.steps = steps.mutable_data();
+    RayBatch batch;
+    batch.origins = o;
+    batch.directions = d;
+    batch.n = size_t(n);
+    batch.t_min = t_min.ptr();
+    batch.t_max = t_max.ptr();
+    batch.t_min_scalar = t_min.scalar;
+    batch.t_max_scalar = t_max.ptr() ? kInf : t_max.scalar;
+    CastOptions opt;
+    opt.algorithm = algo;
+    opt.threads = threads;
+    opt.clip_to_objects = clip_to_objects;
+    {
+        py::gil_scoped_release release;
+        self.scene.cast(batch, opt, out);
+    }
+    return py::make_tuple(hit, t, position, normal, label, voxel, steps);
+}
+
+}  // namespace
+
+void register_scene(py::module_& m) {
+    py::register_exception<Cancelled>(m, "Cancelled");
+
+    py::class_<PyScene>(m, "Scene", "A prepared voxel scene (use cdray.Scene, the Python face, instead).")
+        .def_static(
+            "from_labels",
+            [](const py::array& volume, std::vector<std::int64_t> visible, const std::string& mode,
+               const py::array_t<double, py::array::c_style | py::array::forcecast>& affine) {
+                const SourceArray src = source_of(volume);
+                const Mode md = parse_mode(mode);
+                const glm::dmat4 A = affine_of(affine);
+                std::sort(visible.begin(), visible.end());
+                visible.erase(std::unique(visible.begin(), visible.end()), visible.end());
+                py::gil_scoped_release release;
+                return new PyScene{Scene::from_labels(src, visible, md, A), py::object()};
+            },
+            py::arg("volume"), py::arg("visible"), py::arg("mode"), py::arg("affine"))
+        .def_static(
+            "from_gray",
+            [](const py::array& volume, double threshold, const std::string& mode,
+               const py::array_t<double, py::array::c_style | py::array::forcecast>& affine) {
+                const SourceArray src = source_of(volume);
+                const Mode md = parse_mode(mode);
+                const glm::dmat4 A = affine_of(affine);
+                PyScene* s;
+                {
+                    py::gil_scoped_release release;
+                    s = new PyScene{Scene::from_gray(src, threshold, md, A), py::object()};
+                }
+                s->source = volume;  // the scene reads these samples: keep them alive
+                return s;
+            },
+            py::arg("volume"), py::arg("threshold"), py::arg("mode"), py::arg("affine"))
+        .def("cast", &cast_rays, py::arg("origins"), py::arg("directions"), py::arg("algorithm") = "cd",
+             py::arg("t_min") = 0.0, py::arg("t_max") = kInf, py::arg("threads") = 0,
+             py::arg("clip_to_objects") = true,
+             "Cast world-space rays; returns (hit, t, position, normal, label, voxel, steps).")
+        .def_property_readonly("shape",
+                               [](const PyScene& s) {
+                                   const Dims& d = s.scene.dims();
+                                   return py::make_tuple(d.nx, d.ny, d.nz);
+                               })
+        .def_property_readonly("mode", [](const PyScene& s) { return std::string(mode_name(s.scene.mode())); })
+        .def_property_readonly("is_gray", [](const PyScene& s) { return s.scene.is_gray(); })
+        .def_property_readonly("storage_bits", [](const PyScene& s) { return s.scene.storage_bits(); })
+        .def_property_readonly("nbytes", [](const PyScene& s) { return s.scene.nbytes(); })
+        .def_property_readonly("threshold", [](const PyScene& s) { return s.scene.threshold(); })
+        .def_property_readonly("background", [](const PyScene& s) { return s.scene.background(); })
+        .def_property_readonly("object_bounds",
+                               [](const PyScene& s) -> py::object {
+                                   const IndexBox b = s.scene.object_bounds();
+                                   if (b.empty()) return py::none();
+                                   return py::make_tuple(py::make_tuple(b.lo[0], b.lo[1], b.lo[2]),
+                                                         py::make_tuple(b.hi[0], b.hi[1], b.hi[2]));
+                               })
+        .def_property_readonly("affine", [](const PyScene& s) {
+            py::array_t<double> a({4, 4});
+            for (int r = 0; r < 4; ++r)
+                for (int c = 0; c < 4; ++c) a.mutable_at(r, c) = s.scene.affine()[c][r];
+            return a;
+        });
+}
+
+}  // namespace cdray::bindings

@@ -1,0 +1,106 @@
+// Exact chessboard (L-infinity) distance transform, linear time, in place.
+//
+// The array holds "codes" of an unsigned type T, x fastest. A code <= L is a source voxel
+// (distance 0: an object voxel whose code is its label); a code L + d is a voxel at distance d.
+// Background voxels start at `cap` (= L + largest storable distance) and end at
+// L + min(d, cap - L), so distances are clamped at the largest value the encoding holds: a
+// shorter jump, never a wrong one.
+//
+// Method: the two-pass sequential transform with the 3x3x3 neighbourhood and unit weights
+// (Rosenfeld & Pfaltz; Borgefors 1986). It is exact for the chessboard metric: a shortest
+// chessboard path from a source q to p can move every coordinate monotonically towards p, and
+// its steps can be reordered so that all raster-forward steps come first and all raster-backward
+// steps last, within the bounding box of p and q; the forward pass propagates the first part, the
+// backward pass the rest. Each pass handles a row at once: the 12 neighbours in the previous row
+// and slice are reduced with vectorisable min filters (a vertical min of up to 4 rows, then a
+// horizontal min of 3), and only the dependency on x-1 is a serial scan.
+// Extra memory: two rows of T.
+#pragma once
+
+#include <algorithm>
+#include <cstdint>
+#include <vector>
+
+#include "cdray/common.hpp"
+
+namespace cdray {
+
+namespace detail {
+
+// a <- min(a, step(b)) elementwise, where step(code) is the code one voxel further away.
+template <typename T>
+inline T dist_step(T code, T L, T cap) {
+    const T e = std::max(code, L);
+    return e < cap ? T(e + 1) : cap;
+}
+
+// One pass (forward when dir = +1, backward when dir = -1) over an x-fastest array.
+template <typename T>
+void chamfer_pass(T* a, const Dims& dims, T L, T cap, int dir, std::vector<T>& v, std::vector<T>& h) {
+    const index_t nx = dims.nx, ny = dims.ny, nz = dims.nz;
+    const index_t slice = nx * ny;
+    for (index_t zi = 0; zi < nz; ++zi) {
+        const index_t z = dir > 0 ? zi : nz - 1 - zi;
+        const index_t zp = z - dir;  // the previous slice in pass order
+        const bool have_prev_slice = zp >= 0 && zp < nz;
+        for (index_t yi = 0; yi < ny; ++yi) {
+            const index_t y = dir > 0 ? yi : ny - 1 - yi;
+            const index_t yp = y - dir;  // the previous row in pass order
+            const bool have_prev_row = yp >= 0 && yp < ny;
+            T* row = a + z * slice + y * nx;
+            // Vertical min of the neighbour rows already final in this pass.
+            bool any = false;
+            auto take = [&](const T* src) {
+                if (!any) {
+                    std::copy(src, src + nx, v.begin());
+                    any = true;
+                } else {
+                    for (index_t x = 0; x < nx; ++x) v[x] = std::min(v[x], src[x]);
+                }
+            };
+            if (have_prev_row) take(a + z * slice + yp * nx);
+            if (have_prev_slice) {
+                const T* ps = a + zp * slice;
+                take(ps + y * nx);
+                if (y > 0) take(ps + (y - 1) * nx);
+                if (y + 1 < ny) take(ps + (y + 1) * nx);
+            }
+            if (any) {
+                // Horizontal min of 3, then one step further away, then merge.
+                if (nx == 1) {
+                    h[0] = v[0];
+                } else {
+                    h[0] = std::min(v[0], v[1]);
+                    for (index_t x = 1; x + 1 < nx; ++x) h[x] = std::min(std::min(v[x - 1], v[x]), v[x + 1]);
+                    h[nx - 1] = std::min(v[nx - 2], v[nx - 1]);
+                }
+                for (index_t x = 0; x < nx; ++x) row[x] = std::min(row[x], dist_step(h[x], L, cap));
+            }
+            // The serial dependency along the row.
+            if (dir > 0) {
+                for (index_t x = 1; x < nx; ++x) row[x] = std::min(row[x], dist_step(row[x - 1], L, cap));
+            } else {
+                for (index_t x = nx - 2; x >= 0; --x) row[x] = std::min(row[x], dist_step(row[x + 1], L, cap));
+            }
+        }
+    }
+}
+
+}  // namespace detail
+
+// In-place chessboard distance transform of an x-fastest code array (see the header comment).
+template <typename T>
+void chessboard_transform(T* a, const Dims& dims, T L, T cap) {
+    if (dims.count() == 0) return;
+    std::vector<T> v(static_cast<size_t>(dims.nx)), h(static_cast<size_t>(dims.nx));
+    detail::chamfer_pass(a, dims, L, cap, +1, v, h);
+    detail::chamfer_pass(a, dims, L, cap, -1, v, h);
+}
+
+// Distance of every false voxel of an x-fastest mask to the nearest true voxel (0 on true
+// voxels), clamped at max_distance when it is >= 0; where the mask has no true voxel at all,
+// every value is max_distance, or -1 when max_distance < 0.
+void chessboard_distance(const std::uint8_t* mask, const Dims& dims, std::int64_t max_distance,
+                         std::int32_t* out);
+
+}  // namespace cdray

@@ -1,0 +1,151 @@
+// The surface inside one cell: the exact first root of the ray's cubic in a trilinear cell.
+//
+// Along a ray u(s) = u0 + s * du (cell-local coordinates, the cell is [0,1]^3) the trilinear
+// interpolant of the 8 corner values is a cubic g(s). The first s in [0, S] with g(s) >= thr is
+// found by splitting [0, S] at the roots of g' (so every piece is monotone: two crossings close
+// together, or a tangency, cannot hide inside one piece), taking the first piece whose ends
+// change sign from below to at-or-above the threshold, and refining it by safeguarded Newton
+// (bisection whenever Newton leaves the bracket) to full double precision.
+#pragma once
+
+#include <algorithm>
+#include <cmath>
+
+#include <glm/vec3.hpp>
+
+namespace cdray {
+
+using glm::dvec3;
+
+struct Cubic {
+    double c0 = 0, c1 = 0, c2 = 0, c3 = 0;  // g(s) = c0 + c1 s + c2 s^2 + c3 s^3
+    double operator()(double s) const { return ((c3 * s + c2) * s + c1) * s + c0; }
+    double slope(double s) const { return (3.0 * c3 * s + 2.0 * c2) * s + c1; }
+};
+
+// Corner values v[a + 2 b + 4 c] at local corner (a, b, c).
+struct Trilinear {
+    double v[8];
+
+    double max_value() const { return *std::max_element(v, v + 8); }
+    double min_value() const { return *std::min_element(v, v + 8); }
+
+    double eval(const dvec3& u) const {
+        const double x0 = 1 - u.x, y0 = 1 - u.y, z0 = 1 - u.z;
+        const double a00 = v[0] * x0 + v[1] * u.x, a10 = v[2] * x0 + v[3] * u.x;
+        const double a01 = v[4] * x0 + v[5] * u.x, a11 = v[6] * x0 + v[7] * u.x;
+        return (a00 * y0 + a10 * u.y) * z0 + (a01 * y0 + a11 * u.y) * u.z;
+    }
+
+    dvec3 gradient(const dvec3& u) const {
+        const double x0 = 1 - u.x, y0 = 1 - u.y, z0 = 1 - u.z;
+        const double gx = ((v[1] - v[0]) * y0 + (v[3] - v[2]) * u.y) * z0 + ((v[5] - v[4]) * y0 + (v[7] - v[6]) * u.y) * u.z;
+        const double gy = ((v[2] - v[0]) * x0 + (v[3] - v[1]) * u.x) * z0 + ((v[6] - v[4]) * x0 + (v[7] - v[5]) * u.x) * u.z;
+        const double gz = ((v[4] - v[0]) * x0 + (v[5] - v[1]) * u.x) * y0 + ((v[6] - v[2]) * x0 + (v[7] - v[3]) * u.x) * u.y;
+        return {gx, gy, gz};
+    }
+
+    // The cubic g(s) = T(u0 + s du) - thr, built by multiplying the linear factors axis by axis.
+    Cubic along(const dvec3& u0, const dvec3& du, double thr) const {
+        // x: A_bc(s) = p + q s for the four x-edges (b, c).
+        double p[4], q[4];
+        for (int e = 0; e < 4; ++e) {
+            const double lo = v[2 * e], d = v[2 * e + 1] - lo;
+            p[e] = lo + d * u0.x;
+            q[e] = d * du.x;
+        }
+        // y: B_c(s) = A_0c + (A_1c - A_0c) (u0.y + s du.y), quadratic.
+        double b0[2], b1[2], b2[2];
+        for (int c = 0; c < 2; ++c) {
+            const double P0 = p[2 * c], Q0 = q[2 * c];
+            const double dp = p[2 * c + 1] - P0, dq = q[2 * c + 1] - Q0;
+            b0[c] = P0 + dp * u0.y;
+            b1[c] = Q0 + dp * du.y + dq * u0.y;
+            b2[c] = dq * du.y;
+        }
+        // z: C(s) = B_0 + (B_1 - B_0) (u0.z + s du.z), cubic.
+        const double e0 = b0[1] - b0[0], e1 = b1[1] - b1[0], e2 = b2[1] - b2[0];
+        Cubic g;
+        g.c0 = b0[0] + e0 * u0.z - thr;
+        g.c1 = b1[0] + e0 * du.z + e1 * u0.z;
+        g.c2 = b2[0] + e1 * du.z + e2 * u0.z;
+        g.c3 = e2 * du.z;
+        return g;
+    }
+};
+
+// Roots of the derivative 3 c3 s^2 + 2 c2 s + c1 strictly inside (0, S), sorted; returns count.
+inline int slope_roots(const Cubic& g, double S, double out[2]) {
+    const double a = 3.0 * g.c3, b = 2.0 * g.c2, c = g.c1;
+    int n = 0;
+    double r[2];
+    if (a == 0.0) {
+        if (b != 0.0) r[n++] = -c / b;
+    } else {
+        const double disc = b * b - 4.0 * a * c;
+        if (disc >= 0.0) {
+            // Numerically stable pair (no cancellation between -b and sqrt(disc)).
+            const double sq = std::sqrt(disc);
+            const double qq = -0.5 * (b + std::copysign(sq, b));
+            if (qq != 0.0) {
+                r[n++] = qq / a;
+                r[n++] = c / qq;
+            } else {
+                r[n++] = 0.0;  // b == 0 and disc == 0: a double root at 0
+            }
+        }
+    }
+    int m = 0;
+    for (int i = 0; i < n; ++i)
+        if (r[i] > 0.0 && r[i] < S) out[m++] = r[i];
+    if (m == 2 && out[0] > out[1]) std::swap(out[0], out[1]);
+    return m;
+}
+
+// Refine a root of g in [lo, hi] with g(lo) < 0 <= g(hi) and g monotone on it.
+inline double refine_root(const Cubic& g, double lo, double hi) {
+    // Stop when the bracket or the Newton step is within a few ulps of s: the root is then
+    // known to double precision (no epsilon beyond rounding).
+    double s = 0.5 * (lo + hi);
+    for (int it = 0; it < 200; ++it) {
+        const double v = g(s);
+        if (v < 0.0)
+            lo = s;
+        else
+            hi = s;
+        const double tol = 4.0 * 2.220446049250313e-16 * std::max(1.0, std::abs(s));
+        if (hi - lo <= tol) return hi;
+        const double d = g.slope(s);
+        double next = d != 0.0 ? s - v / d : 0.5 * (lo + hi);
+        if (!(next > lo && next < hi)) next = 0.5 * (lo + hi);  // keep Newton inside the bracket
+        if (std::abs(next - s) <= tol) return next;
+        s = next;
+    }
+    return s;
+}
+
+// First s in [0, S] where g(s) >= 0; false when there is none.
+inline bool first_root(const Cubic& g, double S, double& s_out) {
+    double g_lo = g(0.0);
+    if (g_lo >= 0.0) {
+        s_out = 0.0;
+        return true;
+    }
+    if (!(S > 0.0)) return false;
+    double split[2];
+    const int m = slope_roots(g, S, split);
+    double lo = 0.0;
+    for (int i = 0; i <= m; ++i) {
+        const double hi = i < m ? split[i] : S;
+        const double g_hi = g(hi);
+        if (g_lo < 0.0 && g_hi >= 0.0) {
+            s_out = refine_root(g, lo, hi);
+            return true;
+        }
+        lo = hi;
+        g_lo = g_hi;
+    }
+    return false;
+}
+
+}  // namespace cdray

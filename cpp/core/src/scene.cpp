@@ -1,0 +1,233 @@
+#include "cdray/scene.hpp"
+
+#include <cmath>
+#include <limits>
+
+#include <glm/geometric.hpp>
+#include <glm/matrix.hpp>
+
+#include "cdray/parallel.hpp"
+#include "cdray/visit.hpp"
+
+namespace cdray {
+
+namespace {
+
+// Every affine must map index space to world space invertibly, with an affine last row.
+void check_affine(const glm::dmat4& A) {
+    // glm is column-major: A[col][row].
+    if (A[0][3] != 0.0 || A[1][3] != 0.0 || A[2][3] != 0.0 || A[3][3] != 1.0)
+        throw InvalidArgument("affine: the last row must be [0, 0, 0, 1]");
+    for (int c = 0; c < 4; ++c)
+        for (int r = 0; r < 4; ++r)
+            if (!std::isfinite(A[c][r])) throw InvalidArgument("affine: entries must be finite");
+    const glm::dmat3 L(A);
+    const double det = glm::determinant(L);
+    double scale = 0.0;
+    for (int c = 0; c < 3; ++c) scale = std::max(scale, glm::length(L[c]));
+    // Relative singularity test: |det| against the product of the column lengths.
+    const double cols = glm::length(L[0]) * glm::length(L[1]) * glm::length(L[2]);
+    if (!(std::abs(det) > 1e-12 * cols) || scale == 0.0)
+        throw InvalidArgument("affine: the 3x3 part is singular (determinant " + std::to_string(det) + ")");
+}
+
+// Cells of the traversal domain and the clip box of possible 1-cells, in real grid cells.
+struct Domain {
+    Cell N{0, 0, 0};
+    Cell lo{0, 0, 0}, hi{-1, -1, -1};
+    double shift = 0.0;  // grid coordinate = index coordinate + shift
+};
+
+Domain make_domain(Mode mode, const Dims& d, const IndexBox& objects, bool clip) {
+    Domain D;
+    // zero_order: cell = voxel; trilinear_center: voxels -1 .. n; trilinear_vertex: cells -1 .. n-1.
+    const index_t extra = mode == Mode::ZeroOrder ? 0 : (mode == Mode::TrilinearCenter ? 2 : 1);
+    D.shift = mode == Mode::ZeroOrder ? 0.5 : (mode == Mode::TrilinearCenter ? 1.5 : 1.0);
+    for (int k = 0; k < 3; ++k) {
+        D.N[k] = d[k] + extra;
+        if (objects.empty()) continue;  // lo > hi: every ray misses
+        if (clip) {
+            // Object voxel bounds [a, b] -> grid cells of the possible 1-cells.
+            // zero_order: [a, b]; center: voxels [a-1, b+1] = cells [a, b+2]; vertex: cells
+            // [a-1, b] = grid cells [a, b+1].
+            D.lo[k] = objects.lo[k];
+            D.hi[k] = objects.hi[k] + extra;
+        } else {
+            D.lo[k] = 0;
+            D.hi[k] = D.N[k] - 1;
+        }
+    }
+    return D;
+}
+
+// Per-worker state for one batch: step tables are reused across the worker's rays.
+struct Workspace {
+    TabulatedSteps tab;
+    ScaledSteps scaled;
+};
+
+template <class Grid, Mode M>
+RayResult cast_ray(const Grid& g, const Domain& D, const glm::dmat4& inv, const glm::dmat3& lin_inv,
+                   const glm::dmat3& nmat, glm::dvec3 o, glm::dvec3 d, double t_min, double t_max,
+                   Algorithm algo, double thr, Workspace& ws) {
+    RayResult res;
+    // Scale the direction so its largest component is 1: t is rescaled on the way out, and no
+    // product of tiny (even subnormal) components can underflow in the traversal or the cubic.
+    const double m = std::max({std::abs(d.x), std::abs(d.y), std::abs(d.z)});
+    const glm::dvec3 d1 = d / m;
+    const double t_lo = t_min * m, t_hi = t_max * m;
+    const glm::dvec3 o_idx = glm::dvec3(inv * glm::dvec4(o, 1.0));
+    const glm::dvec3 d_idx = lin_inv * d1;
+    GridRay R;
+    if (!setup_grid_ray(o_idx + glm::dvec3(D.shift), d_idx, D.N, D.lo, D.hi, t_lo, t_hi, R)) return res;
+
+    auto finish = [&](const CellHit& h) {
+        res.hit = true;
+        res.t = h.t / m;
+        res.position = o + h.t * d1;
+        res.label = h.label;
+        res.voxel = h.cell;
+        const glm::dvec3 n = h.inside ? -d1 : nmat * h.normal;
+        const double len = glm::length(n);
+        res.normal = len > 0.0 ? n / len : -d1 / glm::length(d1);
+    };
+    auto run = [&](auto& visitor) {
+        bool found = false;
+        switch (algo) {
+            case Algorithm::FVT: found = traverse_fvt(R, visitor, res.steps); break;
+            case Algorithm::CD: {
+                DirectSteps st;
+                found = traverse_cd(R, visitor, st, res.steps);
+                break;
+            }
+            case Algorithm::CDTabulated: found = traverse_cd(R, visitor, ws.tab, res.steps); break;
+            case Algorithm::CDScaled: found = traverse_cd_scaled(R, visitor, ws.scaled, res.steps); break;
+        }
+        if (found) finish(visitor.hit);
+    };
+    if constexpr (M == Mode::ZeroOrder) {
+        ZeroOrderVisitor<Grid> v(R, D.N, o_idx, d_idx, g);
+        run(v);
+    } else {
+        TrilinearVisitor<Grid, M == Mode::TrilinearCenter> v(R, D.N, o_idx, d_idx, g, thr);
+        run(v);
+    }
+    return res;
+}
+
+template <class Fn>
+void with_mode(Mode mode, Fn&& fn) {
+    switch (mode) {
+        case Mode::ZeroOrder: fn(std::integral_constant<Mode, Mode::ZeroOrder>{}); break;
+        case Mode::TrilinearCenter: fn(std::integral_constant<Mode, Mode::TrilinearCenter>{}); break;
+        case Mode::TrilinearVertex: fn(std::integral_constant<Mode, Mode::TrilinearVertex>{}); break;
+    }
+}
+
+}  // namespace
+
+Scene::Scene(GridVariant grid, Mode mode, const glm::dmat4& affine) : grid_(std::move(grid)), mode_(mode) {
+    check_affine(affine);
+    affine_ = affine;
+    inverse_ = glm::inverse(affine);
+    normal_matrix_ = glm::transpose(glm::inverse(glm::dmat3(affine)));
+    std::visit([&](const auto& g) { dims_ = g.dims; }, grid_);
+}
+
+Scene Scene::from_labels(const SourceArray& src, const std::vector<std::int64_t>& visible, Mode mode,
+                         const glm::dmat4& affine) {
+    check_affine(affine);
+    const std::int64_t top = visible.empty() ? 0 : visible.back();
+    if (top <= std::int64_t(LabelGrid<std::uint8_t>::L))
+        return Scene(prepare_labels<std::uint8_t>(src, visible), mode, affine);
+    if (top <= std::int64_t(LabelGrid<std::uint16_t>::L))
+        return Scene(prepare_labels<std::uint16_t>(src, visible), mode, affine);
+    if (top <= std::int64_t(LabelGrid<std::uint32_t>::L))
+        return Scene(prepare_labels<std::uint32_t>(src, visible), mode, affine);
+    throw InvalidArgument("label " + std::to_string(top) + " is beyond the encodable range 1 .. 2**31-1");
+}
+
+Scene Scene::from_gray(const SourceArray& src, double threshold, Mode mode, const glm::dmat4& affine) {
+    check_affine(affine);
+    return Scene(prepare_gray(src, threshold), mode, affine);
+}
+
+int Scene::storage_bits() const {
+    return std::visit(
+        [](const auto& g) -> int {
+            using G = std::decay_t<decltype(g)>;
+            if constexpr (std::is_same_v<G, GrayGrid>)
+                return 8;
+            else
+                return int(sizeof(typename G::code_type) * 8);
+        },
+        grid_);
+}
+
+std::size_t Scene::nbytes() const {
+    return std::visit([](const auto& g) { return g.nbytes(); }, grid_);
+}
+
+IndexBox Scene::object_bounds() const {
+    return std::visit([](const auto& g) { return g.objects; }, grid_);
+}
+
+double Scene::threshold() const { return is_gray() ? std::get<GrayGrid>(grid_).threshold : 0.5; }
+double Scene::background() const { return is_gray() ? std::get<GrayGrid>(grid_).background : 0.0; }
+
+RayResult Scene::cast_one(const glm::dvec3& origin, const glm::dvec3& direction, double t_min, double t_max,
+                          Algorithm algorithm, bool clip_to_objects) const {
+    RayResult res;
+    Workspace ws;
+    std::visit(
+        [&](const auto& g) {
+            const Domain D = make_domain(mode_, dims_, g.objects, clip_to_objects);
+            with_mode(mode_, [&](auto mc) {
+                constexpr Mode M = decltype(mc)::value;
+                res = cast_ray<std::decay_t<decltype(g)>, M>(g, D, inverse_, glm::dmat3(inverse_), normal_matrix_,
+                                                             origin, direction, t_min, t_max, algorithm,
+                                                             threshold(), ws);
+            });
+        },
+        grid_);
+    return res;
+}
+
+void Scene::cast(const RayBatch& rays, const CastOptions& opt, const HitBuffers& out) const {
+    const glm::dmat3 lin_inv(inverse_);
+    const double thr = threshold();
+    std::visit(
+        [&](const auto& g) {
+            using Grid = std::decay_t<decltype(g)>;
+            const Domain D = make_domain(mode_, dims_, g.objects, opt.clip_to_objects);
+            with_mode(mode_, [&](auto mc) {
+                constexpr Mode M = decltype(mc)::value;
+                parallel_for(rays.n, 256, opt.threads, [&](std::size_t begin, std::size_t end) {
+                    Workspace ws;
+                    for (std::size_t i = begin; i < end; ++i) {
+                        const double* o = rays.origins + 3 * i;
+                        const double* d = rays.directions + 3 * i;
+                        const double t0 = rays.t_min ? rays.t_min[i] : rays.t_min_scalar;
+                        const double t1 = rays.t_max ? rays.t_max[i] : rays.t_max_scalar;
+                        const RayResult r = cast_ray<Grid, M>(g, D, inverse_, lin_inv, normal_matrix_,
+                                                              glm::dvec3(o[0], o[1], o[2]),
+                                                              glm::dvec3(d[0], d[1], d[2]), t0, t1,
+                                                              opt.algorithm, thr, ws);
+                        if (out.hit) out.hit[i] = r.hit;
+                        if (out.t) out.t[i] = r.t;
+                        if (out.label) out.label[i] = r.label;
+                        if (out.steps) out.steps[i] = r.steps;
+                        const double nan = std::numeric_limits<double>::quiet_NaN();
+                        for (int k = 0; k < 3; ++k) {
+                            if (out.position) out.position[3 * i + k] = r.hit ? r.position[k] : nan;
+                            if (out.normal) out.normal[3 * i + k] = r.hit ? r.normal[k] : nan;
+                            if (out.voxel) out.voxel[3 * i + k] = r.voxel[k];
+                        }
+                    }
+                });
+            });
+        },
+        grid_);
+}
+
+}  // namespace cdray

@@ -1,0 +1,259 @@
+"""The Python face of the prepared scene: input checks, label bookkeeping, hits as arrays."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Iterable
+
+import numpy as np
+
+from . import _core
+
+MODES = ("zero_order", "trilinear_center", "trilinear_vertex")
+ALGORITHMS = ("fvt", "cd", "cd_tabulated", "cd_scaled")
+MAX_LABEL = 2**31 - 1
+
+
+@dataclass(frozen=True)
+class Hits:
+    """What `Scene.cast` returns: one entry per ray, arrays owned by this object."""
+
+    hit: np.ndarray  # (N,) bool
+    t: np.ndarray  # (N,) float64, inf on a miss; hit point = origin + t * direction
+    position: np.ndarray  # (N, 3) float64 world, NaN on a miss
+    normal: np.ndarray  # (N, 3) float64 unit world normal pointing out of the object, NaN on a miss
+    label: np.ndarray  # (N,) int32, 0 on a miss
+    voxel: np.ndarray  # (N, 3) int64 index of the cell holding the hit, -1 on a miss
+    steps: np.ndarray  # (N,) uint32 cells the traversal examined
+
+    def __len__(self) -> int:
+        return len(self.hit)
+
+
+def _affine(affine, spacing, origin) -> np.ndarray:
+    if affine is not None and (spacing is not None or origin is not None):
+        raise ValueError("give either affine or spacing/origin, not both")
+    if affine is not None:
+        a = np.array(affine, dtype=np.float64)
+        if a.shape != (4, 4):
+            raise ValueError(f"affine must be a 4x4 matrix, got shape {a.shape}")
+        return a
+    a = np.eye(4)
+    if spacing is not None:
+        s = np.broadcast_to(np.asarray(spacing, dtype=np.float64), (3,))
+        if not np.all(np.isfinite(s)) or np.any(s == 0):
+            raise ValueError(f"spacing must be finite and nonzero, got {tuple(s)}")
+        a[[0, 1, 2], [0, 1, 2]] = s
+    if origin is not None:
+        o = np.asarray(origin, dtype=np.float64)
+        if o.shape != (3,) or not np.all(np.isfinite(o)):
+            raise ValueError(f"origin must be 3 finite numbers, got {origin!r}")
+        a[:3, 3] = o
+    return a
+
+
+def _native(volume: np.ndarray) -> np.ndarray:
+    """The array in native byte order (byte-swapped input is converted once)."""
+    if not volume.dtype.isnative:
+        return volume.astype(volume.dtype.newbyteorder("="))
+    return volume
+
+
+class Scene:
+    """A label or gray-level volume prepared for chessboard-distance ray casting.
+
+    ``Scene(volume, mode="zero_order", threshold=None, labels=None, affine=None, spacing=None,
+    origin=None)``: ``volume`` is a 3-D array indexed ``[x, y, z]``; integer labels (0 is
+    background) unless ``threshold`` is given, then gray levels of any integer or float dtype with
+    the object where the interpolated value reaches the threshold. See docs/api.md.
+    """
+
+    def __init__(
+        self,
+        volume,
+        *,
+        mode: str = "zero_order",
+        threshold: float | None = None,
+        labels: Iterable[int] | None = None,
+        affine=None,
+        spacing=None,
+        origin=None,
+    ):
+        if not isinstance(volume, np.ndarray):
+            volume = np.asarray(volume)
+        if volume.ndim != 3:
+            raise ValueError(f"volume must be 3-D [x, y, z], got shape {volume.shape}")
+        if 0 in volume.shape:
+            raise ValueError(f"volume has an empty axis: shape {volume.shape}")
+        if mode not in MODES:
+            raise ValueError(f"unknown mode {mode!r}; expected one of {MODES}")
+        kind = volume.dtype.kind
+        if threshold is None:
+            if kind == "b":
+                volume = volume.view(np.uint8)
+            elif kind not in "iu":
+                raise TypeError(
+                    f"a label volume needs an integer dtype, got {volume.dtype}; "
+                    "pass threshold= for a gray-level volume"
+                )
+        else:
+            if labels is not None:
+                raise ValueError("labels= applies to label volumes, not to a gray-level volume with threshold=")
+            if kind == "b":
+                volume = volume.view(np.uint8)
+            elif kind not in "iuf" or volume.dtype.itemsize > 8:
+                raise TypeError(f"unsupported gray-level dtype {volume.dtype}")
+            threshold = float(threshold)
+            if not np.isfinite(threshold):
+                raise ValueError(f"threshold must be finite, got {threshold}")
+        self._source = _native(volume)
+        self._affine = _affine(affine, spacing, origin)
+        self._mode = mode
+        self._threshold = threshold
+        self._label_counts: dict[int, int] | None = None
+        if threshold is None:
+            values, counts = _core.label_stats(self._source)
+            if values[0] < 0:
+                raise ValueError(f"negative label {int(values[0])} in the volume; labels must be in 0 .. {MAX_LABEL}")
+            if values[-1] > MAX_LABEL:
+                raise ValueError(f"label {int(values[-1])} is beyond the encodable range 0 .. {MAX_LABEL}")
+            self._label_counts = {int(v): int(c) for v, c in zip(values, counts) if v != 0}
+        self._core: _core.Scene
+        self._visible: tuple[int, ...] = ()
+        self.prepare_seconds = 0.0
+        self._prepare(labels)
+
+    def _prepare(self, labels) -> None:
+        start = time.perf_counter()
+        if self._threshold is None:
+            assert self._label_counts is not None
+            if labels is None:
+                visible = sorted(self._label_counts)
+            else:
+                visible = sorted({int(v) for v in labels})
+                bad = [v for v in visible if v < 1 or v > MAX_LABEL]
+                if bad:
+                    raise ValueError(f"labels must be in 1 .. {MAX_LABEL}, got {bad[:5]}")
+            self._core = _core.Scene.from_labels(self._source, visible, self._mode, self._affine)
+            self._visible = tuple(visible)
+        else:
+            self._core = _core.Scene.from_gray(self._source, self._threshold, self._mode, self._affine)
+            self._visible = (1,)
+        self.prepare_seconds = time.perf_counter() - start
+
+    def set_labels(self, labels: Iterable[int] | None) -> None:
+        """Show only these labels (None: all); re-prepares from the source array."""
+        if self._threshold is not None:
+            raise ValueError("set_labels applies to label volumes, not to a gray-level volume")
+        self._prepare(labels)
+
+    # --- what the scene is -------------------------------------------------------------------
+    @property
+    def shape(self) -> tuple[int, int, int]:
+        return tuple(self._source.shape)  # type: ignore[return-value]
+
+    @property
+    def mode(self) -> str:
+        return self._mode
+
+    @property
+    def kind(self) -> str:
+        return "gray" if self._threshold is not None else "labels"
+
+    @property
+    def threshold(self) -> float | None:
+        return self._threshold
+
+    @property
+    def affine(self) -> np.ndarray:
+        return self._affine.copy()
+
+    @property
+    def labels(self) -> tuple[int, ...]:
+        """The visible labels (gray-level scenes: (1,))."""
+        return self._visible
+
+    @property
+    def label_counts(self) -> dict[int, int]:
+        """Voxels per nonzero label in the source (label volumes only)."""
+        return dict(self._label_counts or {})
+
+    @property
+    def storage_dtype(self) -> np.dtype:
+        return np.dtype(f"uint{self._core.storage_bits}")
+
+    @property
+    def nbytes(self) -> int:
+        """Bytes of the prepared grid (the one encoded array)."""
+        return int(self._core.nbytes)
+
+    @property
+    def object_bounds(self):
+        """((x0, y0, z0), (x1, y1, z1)) inclusive index bounds of the visible object samples, or None."""
+        return self._core.object_bounds
+
+    @property
+    def source(self) -> np.ndarray:
+        return self._source
+
+    @property
+    def core(self) -> _core.Scene:
+        return self._core
+
+    # --- casting ---------------------------------------------------------------------------------
+    def cast(
+        self,
+        origins,
+        directions,
+        algorithm: str = "cd",
+        t_min=0.0,
+        t_max=np.inf,
+        threads: int | None = None,
+        *,
+        clip_to_objects: bool = True,
+    ) -> Hits:
+        """Cast world-space rays ``origin + t * direction``; see docs/api.md for every field."""
+        if algorithm not in ALGORITHMS:
+            raise ValueError(f"unknown algorithm {algorithm!r}; expected one of {ALGORITHMS}")
+        origins = _float_rays(origins, "origins")
+        directions = _float_rays(directions, "directions")
+        if threads is not None and (not isinstance(threads, (int, np.integer)) or threads < 1):
+            raise ValueError(f"threads must be a positive integer or None, got {threads!r}")
+        hit, t, position, normal, label, voxel, steps = self._core.cast(
+            origins, directions, algorithm, t_min, t_max, 0 if threads is None else int(threads), clip_to_objects
+        )
+        return Hits(hit, t, position, normal, label, voxel, steps)
+
+    def __repr__(self) -> str:
+        return (
+            f"cdray.Scene(shape={self.shape}, mode={self.mode!r}, kind={self.kind!r}, "
+            f"labels={len(self._visible)}, storage={self.storage_dtype})"
+        )
+
+
+def _float_rays(a, what: str) -> np.ndarray:
+    arr = np.asarray(a)
+    if arr.dtype.kind not in "fiu":
+        raise TypeError(f"{what} must be a float array of shape (N, 3), got dtype {arr.dtype}")
+    if arr.ndim == 1:
+        arr = arr.reshape(1, -1)
+    if arr.ndim != 2 or arr.shape[1] != 3:
+        raise ValueError(f"{what} must have shape (N, 3), got {np.shape(a)}")
+    return arr
+
+
+def chessboard_distance(mask, max_distance: int | None = None) -> np.ndarray:
+    """Chessboard distance of every False voxel to the nearest True voxel (0 on True voxels).
+
+    Clamped at ``max_distance`` when given. Without any True voxel every value is
+    ``max_distance``, or -1 without one (as scipy returns).
+    """
+    m = np.asarray(mask)
+    if m.ndim != 3:
+        raise ValueError(f"mask must be 3-D, got shape {m.shape}")
+    if max_distance is not None and (int(max_distance) != max_distance or max_distance < 0):
+        raise ValueError(f"max_distance must be a non-negative integer, got {max_distance!r}")
+    if m.size == 0:
+        return np.zeros(m.shape, dtype=np.int32)
+    return _core.chessboard_distance(m != 0, -1 if max_distance is None else int(max_distance))
