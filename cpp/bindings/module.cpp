@@ -7,6 +7,7 @@ namespace cdray::bindings {
 void register_distance(py::module_& m);
 void register_scene(py::module_& m);
 void register_camera(py::module_& m);
+void register_render(py::module_& m);
 }  // namespace cdray::bindings
 
 PYBIND11_MODULE(_core, m) {
@@ -14,4 +15,5 @@ PYBIND11_MODULE(_core, m) {
     cdray::bindings::register_distance(m);
     cdray::bindings::register_scene(m);
     cdray::bindings::register_camera(m);
+    cdray::bindings::register_render(m);
 }

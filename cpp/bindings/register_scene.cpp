@@ -7,6 +7,7 @@
 
 #include "array_util.hpp"
 #include "cdray/scene.hpp"
+#include "scene_holder.hpp"
 
 namespace cdray::bindings {
 
@@ -22,12 +23,6 @@ glm::dmat4 affine_of(const py::array_t<double, py::array::c_style | py::array::f
         for (int c = 0; c < 4; ++c) M[c][r] = a.at(r, c);
     return M;
 }
-
-// The Scene plus a reference to the caller's array (gray scenes read its samples).
-struct PyScene {
-    Scene scene;
-    py::object source;
-};
 
 // (N, 3) or (3,) float rays -> (N, 3) float64, checked.
 Rays rays_of(const py::object& obj, const char* what) {
@@ -134,8 +129,8 @@ py::tuple cast_rays(const PyScene& self, const py::object& origins_obj, const py
 void register_scene(py::module_& m) {
     py::register_exception<Cancelled>(m, "Cancelled");
 
-    py::class_<PyScene>(m, "Scene", "A prepared voxel scene (use cdray.Scene, the Python face, instead).")
-        .def_static(
+    py::class_<PyScene> cls(m, "Scene", "A prepared voxel scene (use cdray.Scene, the Python face, instead).");
+    cls.def_static(
             "from_labels",
             [](const py::array& volume, std::vector<std::int64_t> visible, const std::string& mode,
                const py::array_t<double, py::array::c_style | py::array::forcecast>& affine) {

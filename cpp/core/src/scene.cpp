@@ -60,16 +60,16 @@ Domain make_domain(Mode mode, const Dims& d, const IndexBox& objects, bool clip)
     return D;
 }
 
-// Per-worker state for one batch: step tables are reused across the worker's rays.
+// Per-worker step tables, reused across a worker's rays.
 struct Workspace {
-    TabulatedSteps tab;
-    ScaledSteps scaled;
+    TabulatedSteps& tab;
+    ScaledSteps& scaled;
 };
 
 template <class Grid, Mode M>
 RayResult cast_ray(const Grid& g, const Domain& D, const glm::dmat4& inv, const glm::dmat3& lin_inv,
                    const glm::dmat3& nmat, glm::dvec3 o, glm::dvec3 d, double t_min, double t_max,
-                   Algorithm algo, double thr, Workspace& ws) {
+                   Algorithm algo, double thr, Workspace ws) {
     RayResult res;
     // Scale the direction so its largest component is 1: t is rescaled on the way out, and no
     // product of tiny (even subnormal) components can underflow in the traversal or the cubic.
@@ -177,57 +177,87 @@ double Scene::background() const { return is_gray() ? std::get<GrayGrid>(grid_).
 
 RayResult Scene::cast_one(const glm::dvec3& origin, const glm::dvec3& direction, double t_min, double t_max,
                           Algorithm algorithm, bool clip_to_objects) const {
+    Caster c(*this, algorithm, clip_to_objects);
+    return c.cast(origin, direction, t_min, t_max);
+}
+
+Caster::Caster(const Scene& scene, Algorithm algorithm, bool clip_to_objects)
+    : scene_(scene), algorithm_(algorithm), clip_(clip_to_objects) {}
+
+RayResult Caster::cast(const glm::dvec3& origin, const glm::dvec3& direction, double t_min, double t_max) {
     RayResult res;
-    Workspace ws;
+    const Scene& S = scene_;
     std::visit(
         [&](const auto& g) {
-            const Domain D = make_domain(mode_, dims_, g.objects, clip_to_objects);
-            with_mode(mode_, [&](auto mc) {
+            const Domain D = make_domain(S.mode_, S.dims_, g.objects, clip_);
+            with_mode(S.mode_, [&](auto mc) {
                 constexpr Mode M = decltype(mc)::value;
-                res = cast_ray<std::decay_t<decltype(g)>, M>(g, D, inverse_, glm::dmat3(inverse_), normal_matrix_,
-                                                             origin, direction, t_min, t_max, algorithm,
-                                                             threshold(), ws);
+                res = cast_ray<std::decay_t<decltype(g)>, M>(g, D, S.inverse_, glm::dmat3(S.inverse_), S.normal_matrix_,
+                                                             origin, direction, t_min, t_max, algorithm_,
+                                                             S.threshold(), Workspace{tab_, scaled_});
             });
         },
-        grid_);
+        S.grid_);
     return res;
 }
 
-void Scene::cast(const RayBatch& rays, const CastOptions& opt, const HitBuffers& out) const {
-    const glm::dmat3 lin_inv(inverse_);
-    const double thr = threshold();
+bool Caster::certify_miss(const glm::dvec3& origin, const glm::dvec3& direction, double t_min, double t_max,
+                          index_t r, std::uint32_t* steps) {
+    const Scene& S = scene_;
+    bool ok = false;
     std::visit(
         [&](const auto& g) {
             using Grid = std::decay_t<decltype(g)>;
-            const Domain D = make_domain(mode_, dims_, g.objects, opt.clip_to_objects);
-            with_mode(mode_, [&](auto mc) {
-                constexpr Mode M = decltype(mc)::value;
-                parallel_for(rays.n, 256, opt.threads, [&](std::size_t begin, std::size_t end) {
-                    Workspace ws;
-                    for (std::size_t i = begin; i < end; ++i) {
-                        const double* o = rays.origins + 3 * i;
-                        const double* d = rays.directions + 3 * i;
-                        const double t0 = rays.t_min ? rays.t_min[i] : rays.t_min_scalar;
-                        const double t1 = rays.t_max ? rays.t_max[i] : rays.t_max_scalar;
-                        const RayResult r = cast_ray<Grid, M>(g, D, inverse_, lin_inv, normal_matrix_,
-                                                              glm::dvec3(o[0], o[1], o[2]),
-                                                              glm::dvec3(d[0], d[1], d[2]), t0, t1,
-                                                              opt.algorithm, thr, ws);
-                        if (out.hit) out.hit[i] = r.hit;
-                        if (out.t) out.t[i] = r.t;
-                        if (out.label) out.label[i] = r.label;
-                        if (out.steps) out.steps[i] = r.steps;
-                        const double nan = std::numeric_limits<double>::quiet_NaN();
-                        for (int k = 0; k < 3; ++k) {
-                            if (out.position) out.position[3 * i + k] = r.hit ? r.position[k] : nan;
-                            if (out.normal) out.normal[3 * i + k] = r.hit ? r.normal[k] : nan;
-                            if (out.voxel) out.voxel[3 * i + k] = r.voxel[k];
-                        }
-                    }
-                });
-            });
+            Domain D = make_domain(S.mode_, S.dims_, g.objects, true);
+            if (g.objects.empty()) {
+                ok = true;
+                return;
+            }
+            for (int k = 0; k < 3; ++k) {
+                D.lo[k] -= r;
+                D.hi[k] += r;
+            }
+            const double m = std::max({std::abs(direction.x), std::abs(direction.y), std::abs(direction.z)});
+            const glm::dvec3 d1 = direction / m;
+            const glm::dvec3 o_idx = glm::dvec3(S.inverse_ * glm::dvec4(origin, 1.0));
+            const glm::dvec3 d_idx = glm::dmat3(S.inverse_) * d1;
+            GridRay R;
+            if (!setup_grid_ray(o_idx + glm::dvec3(D.shift), d_idx, D.N, D.lo, D.hi, t_min * m, t_max * m, R)) {
+                ok = true;  // the ray never comes within r of a 1-cell
+                return;
+            }
+            WitnessVisitor<Grid> v(R, D.N, g, S.mode_, r);
+            DirectSteps st;
+            std::uint32_t n = 0;
+            traverse_cd(R, v, st, n);
+            if (steps) *steps += n;
+            ok = !v.failed && index_t(n) < R.max_steps;
         },
-        grid_);
+        S.grid_);
+    return ok;
+}
+
+void Scene::cast(const RayBatch& rays, const CastOptions& opt, const HitBuffers& out) const {
+    parallel_for(rays.n, 256, opt.threads, [&](std::size_t begin, std::size_t end) {
+        Caster caster(*this, opt.algorithm, opt.clip_to_objects);
+        const double nan = std::numeric_limits<double>::quiet_NaN();
+        for (std::size_t i = begin; i < end; ++i) {
+            const double* o = rays.origins + 3 * i;
+            const double* d = rays.directions + 3 * i;
+            const double t0 = rays.t_min ? rays.t_min[i] : rays.t_min_scalar;
+            const double t1 = rays.t_max ? rays.t_max[i] : rays.t_max_scalar;
+            const RayResult r = caster.cast(glm::dvec3(o[0], o[1], o[2]), glm::dvec3(d[0], d[1], d[2]), t0, t1);
+            if (out.hit) out.hit[i] = r.hit;
+            if (out.t) out.t[i] = r.t;
+            if (out.label) out.label[i] = r.label;
+            if (out.steps) out.steps[i] = r.steps;
+            for (int k = 0; k < 3; ++k) {
+                if (out.position) out.position[3 * i + k] = r.hit ? r.position[k] : nan;
+                if (out.normal) out.normal[3 * i + k] = r.hit ? r.normal[k] : nan;
+                if (out.voxel) out.voxel[3 * i + k] = r.voxel[k];
+            }
+        }
+    });
 }
 
 }  // namespace cdray

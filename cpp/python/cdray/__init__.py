@@ -4,7 +4,21 @@ The compiled core is ``cdray._core``; this package is its Python face. See docs/
 """
 
 from ._core import Camera, Cancelled
+from ._render import OUTPUTS, PointCloud, RenderResult, default_color, palette
 from ._scene import ALGORITHMS, MODES, Hits, Scene, chessboard_distance
 
-__all__ = ["ALGORITHMS", "MODES", "Camera", "Cancelled", "Hits", "Scene", "chessboard_distance"]
+__all__ = [
+    "ALGORITHMS",
+    "MODES",
+    "OUTPUTS",
+    "Camera",
+    "Cancelled",
+    "Hits",
+    "PointCloud",
+    "RenderResult",
+    "Scene",
+    "chessboard_distance",
+    "default_color",
+    "palette",
+]
 __version__ = "0.1.0"

@@ -9,6 +9,7 @@ from typing import Iterable
 import numpy as np
 
 from . import _core
+from ._render import DEFAULT_OUTPUTS, OUTPUTS, RenderResult, palette
 
 MODES = ("zero_order", "trilinear_center", "trilinear_vertex")
 ALGORITHMS = ("fvt", "cd", "cd_tabulated", "cd_scaled")
@@ -224,6 +225,57 @@ class Scene:
             origins, directions, algorithm, t_min, t_max, 0 if threads is None else int(threads), clip_to_objects
         )
         return Hits(hit, t, position, normal, label, voxel, steps)
+
+    def render(
+        self,
+        camera: _core.Camera,
+        algorithm: str = "cd",
+        outputs=DEFAULT_OUTPUTS,
+        threads: int | None = None,
+        progress=None,
+        *,
+        samples: int = 1,
+        jitter: bool = True,
+        seed: int = 0,
+        colors=None,
+        ambient: float = 0.15,
+        clip_to_objects: bool = True,
+        coherence: bool = True,
+        progress_interval: float = 0.1,
+    ) -> RenderResult:
+        """Render from a `cdray.Camera`: one ray per pixel centre (plus samples x samples
+        stratified rays per pixel for `shaded` when samples > 1).
+
+        ``progress(done, total)`` is called from this thread about every ``progress_interval``
+        seconds and may return False (or raise) to cancel: then `cdray.Cancelled` (or the
+        exception) is raised and no buffers are returned. The scene itself is never modified,
+        so renders may run concurrently.
+        """
+        if algorithm not in ALGORITHMS:
+            raise ValueError(f"unknown algorithm {algorithm!r}; expected one of {ALGORITHMS}")
+        if isinstance(outputs, str):
+            outputs = (outputs,)
+        outputs = tuple(outputs)
+        bad = [o for o in outputs if o not in OUTPUTS]
+        if bad:
+            raise ValueError(f"unknown outputs {bad}; expected some of {OUTPUTS}")
+        if threads is not None and (not isinstance(threads, (int, np.integer)) or threads < 1):
+            raise ValueError(f"threads must be a positive integer or None, got {threads!r}")
+        if not isinstance(samples, (int, np.integer)) or not 1 <= samples <= 64:
+            raise ValueError(f"samples must be an integer in 1 .. 64, got {samples!r}")
+        if progress is not None and not callable(progress):
+            raise TypeError("progress must be callable(done, total) or None")
+        cols = palette(self._visible, colors)
+        lut = sorted(cols)
+        flat = [float(v) for l in lut for v in cols[l]]
+        raw = self._core.render(
+            camera, algorithm, list(outputs), 0 if threads is None else int(threads), progress,
+            int(samples), bool(jitter), int(seed), bool(clip_to_objects), bool(coherence),
+            lut, flat, float(ambient), float(progress_interval), 32,
+        )
+        stats = dict(raw.pop("stats"))
+        stats["prepare_seconds"] = self.prepare_seconds
+        return RenderResult(width=camera.width, height=camera.height, colors=cols, stats=stats, **raw)
 
     def __repr__(self) -> str:
         return (

@@ -54,6 +54,28 @@ struct RayResult {
     std::uint32_t steps = 0;
 };
 
+class Scene;
+
+// Per-thread caster: one scene, one algorithm, reusable step tables. Not thread-safe itself;
+// make one per worker (cheap).
+class Caster {
+public:
+    Caster(const Scene& scene, Algorithm algorithm, bool clip_to_objects = true);
+    RayResult cast(const glm::dvec3& origin, const glm::dvec3& direction, double t_min, double t_max);
+    // True when the ray provably passes no 1-cell AND every parallel ray offset from it by a
+    // vector with max-norm <= r in index space (and with the same t range) misses too. See
+    // render.cpp for the proof; false means "not certified", not "hits".
+    bool certify_miss(const glm::dvec3& origin, const glm::dvec3& direction, double t_min, double t_max,
+                      index_t r, std::uint32_t* steps = nullptr);
+
+private:
+    const Scene& scene_;
+    Algorithm algorithm_;
+    bool clip_;
+    TabulatedSteps tab_;
+    ScaledSteps scaled_;
+};
+
 class Scene {
 public:
     using GridVariant = std::variant<LabelGrid<std::uint8_t>, LabelGrid<std::uint16_t>,
@@ -80,6 +102,7 @@ public:
     const GridVariant& grid() const { return grid_; }
 
 private:
+    friend class Caster;
     Scene(GridVariant grid, Mode mode, const glm::dmat4& affine);
     GridVariant grid_;
     Mode mode_;

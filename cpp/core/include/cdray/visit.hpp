@@ -178,4 +178,41 @@ struct TrilinearVisitor : VisitorBase {
     }
 };
 
+// Certifies that a ray passes no 1-cell with a margin of r cells (ray coherence, render.cpp).
+// Jumps are shortened to n - r, so every point of the ray lies in a cube of radius n - r - 1
+// around a visited cell whose distance to the nearest 1-cell is n; every cell within r of such a
+// point is then a 0-cell. It fails (stops) at the first cell with n < r + 1. Cells outside the
+// traversal domain (the clip box grown by r may leave it) get the distance of the nearest
+// in-array cell, a lower bound (outside the array every per-axis offset to an object only grows),
+// and are never 1-cells themselves.
+template <class Grid>
+struct WitnessVisitor : VisitorBase {
+    const Grid& g;
+    Mode mode;
+    index_t r;
+    bool failed = false;
+    WitnessVisitor(const GridRay& R_, const Cell& N_, const Grid& g_, Mode mode_, index_t r_)
+        : VisitorBase{R_, N_, dvec3(0.0), dvec3(0.0), {}}, g(g_), mode(mode_), r(r_) {}
+
+    index_t operator()(const Cell& G, double, int, bool) {
+        const Dims& D = g.dims;
+        const index_t cell_shift = mode == Mode::ZeroOrder ? 0 : 1;
+        bool in_domain = true;
+        index_t v[3];
+        for (int k = 0; k < 3; ++k) {
+            const index_t real_k = real(k, G[k]);
+            in_domain = in_domain && real_k >= 0 && real_k < N[k];
+            v[k] = std::clamp<index_t>(real_k - cell_shift, 0, D[k] - 1);
+        }
+        const index_t d = g.distance(D.offset(v[0], v[1], v[2]));
+        index_t n = mode == Mode::ZeroOrder ? d : d - 1;  // distance to the nearest 1-cell (bound)
+        if (!in_domain) n = std::max<index_t>(n, 1);
+        if (n < r + 1) {
+            failed = true;
+            return 0;
+        }
+        return n - r;
+    }
+};
+
 }  // namespace cdray

@@ -1,0 +1,290 @@
+// Rendering: tiles of pixels on worker threads, the calling thread reports progress.
+//
+// Ray coherence (the paper's closing idea), orthographic cameras. All pixel rays share one
+// direction and one t range [0, clip_end - clip_start], and a ray B of a block of pixels is the
+// witness ray A shifted by an in-plane vector delta: B(t) = A(t) + delta. If every index-space
+// delta of the block has max-norm <= r (r an integer), then for every point x, floor(x + delta)
+// differs from floor(x) by at most r per axis. Caster::certify_miss traverses A through the
+// 1-cell box grown by r with jumps shortened to n - r (visit.hpp, WitnessVisitor): every point of
+// A within that box then lies in a cell whose cube of radius r holds no 1-cell. A point of B
+// inside the 1-cell box comes from a point of A inside the grown box, so B passes no 1-cell:
+// B misses, exactly as if it had been cast. The safe radius for a block of B x B pixels around
+// its centre is r = ceil(B/2 * max_k(|ex_k| + |ey_k|)) with ex, ey the index-space vectors of one
+// pixel step. Blocks that are not certified are split in four, down to 2 x 2, then cast.
+#include "cdray/render.hpp"
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <condition_variable>
+#include <exception>
+#include <limits>
+#include <mutex>
+#include <thread>
+
+#include <glm/geometric.hpp>
+
+#include "cdray/parallel.hpp"
+
+namespace cdray {
+
+namespace {
+
+struct CoherencePlan {
+    int block = 0;                 // 0: off
+    std::vector<index_t> radius;   // radius[level] for block >> level
+};
+
+CoherencePlan plan_coherence(const Scene& scene, const Camera& cam, const RenderRequest& req) {
+    CoherencePlan plan;
+    if (!req.coherence || cam.params().type != CameraType::Orthographic) return plan;
+    const glm::dmat3 c2w(cam.camera_to_world());
+    const glm::dmat3 w2i(glm::inverse(scene.affine()));
+    const glm::dvec3 ex = w2i * (c2w * glm::dvec3(cam.plane_dx(), 0.0, 0.0));
+    const glm::dvec3 ey = w2i * (c2w * glm::dvec3(0.0, cam.plane_dy(), 0.0));
+    double spread = 0.0;  // max-norm growth per pixel of in-plane offset along both axes
+    for (int k = 0; k < 3; ++k) spread = std::max(spread, std::abs(ex[k]) + std::abs(ey[k]));
+    for (int b : {16, 8, 4}) {
+        const double r = std::ceil(0.5 * b * spread);
+        if (r <= 8.0) {
+            plan.block = b;
+            for (int s = b; s >= 2; s /= 2) plan.radius.push_back(index_t(std::ceil(0.5 * s * spread)));
+            return plan;
+        }
+    }
+    return plan;  // pixels much larger than voxels: coherence would never certify
+}
+
+int find_color(const RenderRequest& req, std::int32_t label) {
+    const auto it = std::lower_bound(req.color_labels.begin(), req.color_labels.end(), label);
+    if (it == req.color_labels.end() || *it != label) return -1;
+    return int(it - req.color_labels.begin());
+}
+
+class TileWorker {
+public:
+    TileWorker(const Scene& s, const Camera& c, const RenderRequest& r, const RenderBuffers& o,
+               const CoherencePlan& p)
+        : cam_(c), req_(r), out_(o), plan_(p), caster_(s, r.algorithm, r.clip_to_objects),
+          W_(c.params().width), H_(c.params().height), t_max_(c.t_max()),
+          need_center_(r.depth || r.position || r.normal || r.label || r.steps || (r.shaded && r.samples == 1)) {}
+
+    void tile(int c0, int r0, int c1, int r1) {
+        if (plan_.block == 0) {
+            for (int row = r0; row < r1; ++row)
+                for (int col = c0; col < c1; ++col) pixel(col, row);
+            return;
+        }
+        const int B = plan_.block;
+        for (int br = r0; br < r1; br += B)
+            for (int bc = c0; bc < c1; bc += B) block(bc, br, std::min(bc + B, c1), std::min(br + B, r1), B, 0);
+    }
+
+    RenderStats stats;
+
+private:
+    void block(int c0, int r0, int c1, int r1, int size, size_t level) {
+        // The witness sits at the centre of the full size x size block (which covers [c0, c1) x [r0, r1)).
+        const CameraRay w = cam_.ray(c0 + 0.5 * size, r0 + 0.5 * size);
+        ++stats.witness_rays;
+        std::uint32_t steps = 0;
+        if (caster_.certify_miss(w.origin, w.direction, 0.0, t_max_, plan_.radius[level], &steps)) {
+            ++stats.witness_certified;
+            stats.steps += steps;
+            for (int row = r0; row < r1; ++row)
+                for (int col = c0; col < c1; ++col) {
+                    write_miss(col, row);
+                    stats.rays_skipped += rays_per_pixel();
+                }
+            return;
+        }
+        stats.steps += steps;
+        const int half = size / 2;
+        if (half >= 2 && level + 1 < plan_.radius.size()) {
+            for (int rr = r0; rr < r1; rr += half)
+                for (int cc = c0; cc < c1; cc += half)
+                    block(cc, rr, std::min(cc + half, c1), std::min(rr + half, r1), half, level + 1);
+            return;
+        }
+        for (int row = r0; row < r1; ++row)
+            for (int col = c0; col < c1; ++col) pixel(col, row);
+    }
+
+    std::uint64_t rays_per_pixel() const {
+        const std::uint64_t s = req_.shaded && req_.samples > 1 ? std::uint64_t(req_.samples) * req_.samples : 0;
+        return (need_center_ ? 1 : 0) + s;
+    }
+
+    RayResult trace(double px, double py, glm::dvec3& dir) {
+        const CameraRay cr = cam_.ray(px, py);
+        dir = cr.direction;
+        RayResult r = caster_.cast(cr.origin, cr.direction, 0.0, t_max_);
+        ++stats.rays_cast;
+        stats.steps += r.steps;
+        if (!r.hit && r.steps == 0) ++stats.rays_culled;
+        return r;
+    }
+
+    // Premultiplied RGBA of one hit (headlight Lambert with a little ambient).
+    void shade(const RayResult& r, const glm::dvec3& dir, float rgba[4]) const {
+        if (!r.hit) {
+            rgba[0] = rgba[1] = rgba[2] = rgba[3] = 0.0f;
+            return;
+        }
+        const int ci = find_color(req_, r.label);
+        const float* col = ci >= 0 ? &req_.colors[size_t(3 * ci)] : req_.fallback;
+        const double lambert = std::max(0.0, -glm::dot(r.normal, dir) / glm::length(dir));
+        const float k = float(req_.ambient + (1.0 - req_.ambient) * lambert);
+        for (int c = 0; c < 3; ++c) rgba[c] = col[c] * k;
+        rgba[3] = 1.0f;
+    }
+
+    void pixel(int col, int row) {
+        const size_t idx = size_t(row) * size_t(W_) + size_t(col);
+        if (need_center_) {
+            glm::dvec3 dir;
+            const RayResult r = trace(col + 0.5, row + 0.5, dir);
+            write(idx, r);
+            if (req_.shaded && req_.samples == 1) shade(r, dir, out_.shaded + 4 * idx);
+        }
+        if (req_.shaded && req_.samples > 1) {
+            const int n = req_.samples;
+            float acc[4] = {0, 0, 0, 0};
+            for (int s = 0; s < n * n; ++s) {
+                const glm::dvec2 q = cam_.sample_position(col, row, s, n, req_.jitter, req_.seed);
+                glm::dvec3 dir;
+                const RayResult r = trace(q.x, q.y, dir);
+                float rgba[4];
+                shade(r, dir, rgba);
+                for (int c = 0; c < 4; ++c) acc[c] += rgba[c];
+            }
+            for (int c = 0; c < 4; ++c) out_.shaded[4 * idx + size_t(c)] = acc[c] / float(n * n);
+        }
+        ++stats.pixels;
+    }
+
+    void write(size_t idx, const RayResult& r) {
+        const float nan = std::numeric_limits<float>::quiet_NaN();
+        if (out_.depth) out_.depth[idx] = r.hit ? float(cam_.params().clip_start + r.t) : std::numeric_limits<float>::infinity();
+        for (int k = 0; k < 3; ++k) {
+            if (out_.position) out_.position[3 * idx + size_t(k)] = r.hit ? float(r.position[k]) : nan;
+            if (out_.normal) out_.normal[3 * idx + size_t(k)] = r.hit ? float(r.normal[k]) : nan;
+        }
+        if (out_.label) out_.label[idx] = r.label;
+        if (out_.steps) out_.steps[idx] = r.steps;
+    }
+
+    void write_miss(int col, int row) {
+        const size_t idx = size_t(row) * size_t(W_) + size_t(col);
+        write(idx, RayResult{});
+        if (out_.steps) out_.steps[idx] = 0;
+        if (out_.shaded)
+            for (int c = 0; c < 4; ++c) out_.shaded[4 * idx + size_t(c)] = 0.0f;
+        ++stats.pixels;
+    }
+
+    const Camera& cam_;
+    const RenderRequest& req_;
+    const RenderBuffers& out_;
+    const CoherencePlan& plan_;
+    Caster caster_;
+    int W_, H_;
+    double t_max_;
+    bool need_center_;
+};
+
+void merge(RenderStats& a, const RenderStats& b) {
+    a.pixels += b.pixels;
+    a.rays_cast += b.rays_cast;
+    a.rays_culled += b.rays_culled;
+    a.rays_skipped += b.rays_skipped;
+    a.witness_rays += b.witness_rays;
+    a.witness_certified += b.witness_certified;
+    a.steps += b.steps;
+}
+
+}  // namespace
+
+RenderStats render(const Scene& scene, const Camera& camera, const RenderRequest& req, const RenderBuffers& out,
+                   const ProgressFn& progress, double interval) {
+    if (req.samples < 1 || req.samples > 64) throw InvalidArgument("samples must be in 1 .. 64, got " + std::to_string(req.samples));
+    if (req.tile < 1) throw InvalidArgument("tile must be >= 1");
+    if (req.shaded && !out.shaded) throw InvalidArgument("shaded output requested without a buffer");
+    if (req.color_labels.size() * 3 != req.colors.size()) throw InvalidArgument("colors must hold 3 floats per label");
+    const auto t_start = std::chrono::steady_clock::now();
+    const int W = camera.params().width, H = camera.params().height, T = req.tile;
+    const int tiles_x = (W + T - 1) / T, tiles_y = (H + T - 1) / T;
+    const std::size_t total = std::size_t(tiles_x) * std::size_t(tiles_y);
+    const CoherencePlan plan = plan_coherence(scene, camera, req);
+
+    RenderStats stats;
+    stats.block = plan.block;
+    stats.coherence_radius = plan.block ? plan.radius[0] : -1;
+    std::atomic<std::size_t> next{0}, done{0};
+    std::atomic<bool> stop{false};
+    std::mutex m;
+    std::condition_variable cv;
+    std::exception_ptr worker_error;
+
+    auto work = [&]() {
+        TileWorker wk(scene, camera, req, out, plan);
+        try {
+            for (;;) {
+                if (stop.load(std::memory_order_relaxed)) break;
+                const std::size_t i = next.fetch_add(1);
+                if (i >= total) break;
+                const int tx = int(i % std::size_t(tiles_x)), ty = int(i / std::size_t(tiles_x));
+                wk.tile(tx * T, ty * T, std::min(W, (tx + 1) * T), std::min(H, (ty + 1) * T));
+                if (done.fetch_add(1) + 1 == total) {
+                    std::lock_guard<std::mutex> lock(m);
+                    cv.notify_all();
+                }
+            }
+        } catch (...) {
+            std::lock_guard<std::mutex> lock(m);
+            if (!worker_error) worker_error = std::current_exception();
+            stop = true;
+            cv.notify_all();
+        }
+        std::lock_guard<std::mutex> lock(m);
+        merge(stats, wk.stats);
+    };
+
+    const int workers = std::max(1, std::min<int>(resolve_threads(req.threads), int(total)));
+    std::vector<std::thread> pool;
+    std::exception_ptr progress_error;
+    if (!progress) {
+        for (int i = 1; i < workers; ++i) pool.emplace_back(work);
+        work();
+    } else {
+        // The calling thread only reports progress; all tiles go to the workers.
+        for (int i = 0; i < workers; ++i) pool.emplace_back(work);
+        const auto wait = std::chrono::duration<double>(std::max(0.001, interval));
+        for (;;) {
+            {
+                std::unique_lock<std::mutex> lock(m);
+                cv.wait_for(lock, wait, [&] { return done.load() >= total || stop.load(); });
+            }
+            const bool finished = done.load() >= total || stop.load();
+            try {
+                if (!progress(done.load(), total)) {
+                    stats.cancelled = true;
+                    stop = true;
+                }
+            } catch (...) {
+                progress_error = std::current_exception();
+                stop = true;
+            }
+            if (finished || stop.load()) break;
+        }
+    }
+    for (auto& t : pool) t.join();
+    if (progress_error) std::rethrow_exception(progress_error);
+    if (worker_error) std::rethrow_exception(worker_error);
+    if (done.load() < total) stats.cancelled = true;
+    stats.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
+    return stats;
+}
+
+}  // namespace cdray
