@@ -1,0 +1,61 @@
+"""NIfTI-1/2 reader (``.nii``, ``.nii.gz``) through nibabel.
+
+The affine is ``img.affine`` (nibabel's choice of sform / qform; both are RAS). The samples come
+from ``img.dataobj``, which keeps the stored dtype unless ``scl_slope``/``scl_inter`` ask for scaling.
+The file is read into memory (no memory map that would keep it open). A trailing axis of length 1
+(x, y, z, 1) is dropped; real 4-D data is an error. ``intent_code`` NIFTI_INTENT_LABEL marks labels.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ._decode import check_voxels
+from ._volume import volume_error
+
+_INTENT_LABEL = 1002
+
+
+def read(path: Path) -> dict:
+    import nibabel as nib
+
+    try:
+        img = nib.load(str(path), mmap=False)
+    except Exception as exc:  # ImageFileError, OSError, zlib.error ... for damaged headers
+        raise volume_error(path, f"not a readable NIfTI file ({type(exc).__name__}): {exc}") from None
+    if not isinstance(img, (nib.Nifti1Image, nib.Nifti2Image)):
+        raise volume_error(path, f"not a NIfTI image ({type(img).__name__})")
+    shape = tuple(int(n) for n in img.shape)
+    if len(shape) < 3 or any(n != 1 for n in shape[3:]):
+        raise volume_error(path, f"{len(shape)}-D data of shape {shape} is not a 3-D volume")
+    try:
+        dtype = img.get_data_dtype()
+    except Exception as exc:  # nibabel raises several types for a bad datatype code
+        raise volume_error(path, f"unsupported NIfTI data type: {exc}") from None
+    if dtype.kind not in "uifb":
+        raise volume_error(path, f"unsupported NIfTI data type {dtype}")
+    need = check_voxels(path, shape) * dtype.itemsize
+    held = path.stat().st_size
+    if path.name.lower().endswith(".gz"):
+        if held * 1100 < need:  # deflate expands at most about 1032:1
+            raise volume_error(path, f"{held} compressed bytes cannot hold the {need} bytes of data "
+                                     f"shape {shape} needs")
+    else:
+        held -= int(getattr(img.dataobj, "offset", 0))
+        if held < need:
+            raise volume_error(path, f"truncated: {max(held, 0)} bytes of data, shape {shape} of "
+                                     f"{dtype} needs {need}")
+    try:
+        data = np.asanyarray(img.dataobj)
+    except Exception as exc:  # truncated or corrupt data: OSError, EOFError, zlib.error, ValueError ...
+        raise volume_error(path, f"cannot read the NIfTI data (truncated?): {exc}") from None
+    while data.ndim > 3:
+        data = data[..., 0]
+    try:
+        intent = int(img.header["intent_code"])
+    except (KeyError, TypeError, ValueError):
+        intent = 0
+    return {"data": np.asarray(data), "affine": np.asarray(img.affine, dtype=np.float64), "table": {},
+            "hint": "labels" if intent == _INTENT_LABEL else None, "format": "nifti"}

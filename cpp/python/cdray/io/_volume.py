@@ -1,0 +1,149 @@
+"""LabelVolume, LabelInfo, VolumeError and the voxel statistics they offer."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from os import PathLike
+
+import numpy as np
+
+#: Largest volume any reader accepts (voxels).
+MAX_VOXELS = 2**34
+#: Voxels per slab when a statistic walks the array in pieces (bounded temporary memory).
+_SLAB_VOXELS = 1 << 22
+#: Integer ranges up to this size are counted with np.bincount, wider ones with np.unique.
+_BINCOUNT_RANGE = 1 << 20
+
+
+class VolumeError(ValueError):
+    """A file that cannot be read as a 3-D volume. The message names the file and the problem."""
+
+
+def volume_error(path: str | PathLike, problem: str) -> VolumeError:
+    return VolumeError(f"{path}: {problem}")
+
+
+@dataclass(frozen=True)
+class LabelInfo:
+    """Name and colour of one label; ``color`` is RGB floats in 0..1, or None when unknown."""
+
+    name: str
+    color: tuple[float, float, float] | None = None
+
+
+@dataclass(eq=False)
+class LabelVolume:
+    """A volume read from a file.
+
+    ``data`` is indexed ``[x, y, z]`` in native byte order; ``affine`` (4x4 float64) maps the index
+    point ``(i, j, k, 1)`` to RAS world coordinates; ``kind`` is ``"labels"`` or ``"gray"``;
+    ``labels`` maps every nonzero label present to its LabelInfo (empty for gray volumes).
+    """
+
+    data: np.ndarray
+    affine: np.ndarray
+    kind: str
+    labels: dict[int, LabelInfo] = field(default_factory=dict)
+    path: str = ""
+    format: str = ""
+
+    @property
+    def shape(self) -> tuple[int, int, int]:
+        return tuple(int(n) for n in self.data.shape)
+
+    @property
+    def spacing(self) -> tuple[float, float, float]:
+        """Length in world units of one index step along each axis."""
+        return tuple(float(s) for s in np.linalg.norm(self.affine[:3, :3], axis=0))
+
+    @property
+    def origin(self) -> tuple[float, float, float]:
+        """World position of sample (0, 0, 0)."""
+        return tuple(float(v) for v in self.affine[:3, 3])
+
+    def index_to_world(self, ijk) -> np.ndarray:
+        """World positions of index points: ``(3,)`` or ``(N, 3)`` in, the same shape out."""
+        p = np.asarray(ijk, dtype=np.float64)
+        return p @ self.affine[:3, :3].T + self.affine[:3, 3]
+
+    def label_counts(self) -> dict[int, int]:
+        """Voxel count of every value present (0 included), for integer data."""
+        return label_counts(self.data)
+
+    def otsu_threshold(self, bins: int = 256) -> float:
+        """Otsu's threshold on a ``bins``-bin histogram of the samples (skimage's value for float data)."""
+        return otsu_threshold(self.data, bins)
+
+
+def slabs(data: np.ndarray):
+    """Yield 1-D pieces of ``data`` (views where the layout allows), together covering every sample once."""
+    if data.size == 0:
+        return
+    axis = int(np.argmax([abs(s) if n > 1 else 0 for s, n in zip(data.strides, data.shape)]))
+    n = data.shape[axis]
+    step = max(1, _SLAB_VOXELS // max(1, data.size // n))
+    index = [slice(None)] * data.ndim
+    for start in range(0, n, step):
+        index[axis] = slice(start, start + step)
+        yield data[tuple(index)].ravel(order="K")
+
+
+def label_counts(data: np.ndarray) -> dict[int, int]:
+    data = np.asarray(data)
+    if data.dtype == np.bool_:
+        data = data.view(np.uint8)
+    if data.dtype.kind not in "ui":
+        raise ValueError(f"label_counts() needs integer data, not {data.dtype}")
+    if data.size == 0:
+        return {}
+    lo, hi = int(data.min()), int(data.max())
+    if hi - lo >= _BINCOUNT_RANGE:
+        values, counts = np.unique(data, return_counts=True)
+        return {int(v): int(c) for v, c in zip(values, counts)}
+    total = np.zeros(hi - lo + 1, dtype=np.int64)
+    for piece in slabs(data):
+        if piece.dtype.kind == "u":
+            if lo:
+                piece = piece - piece.dtype.type(lo)  # no wrap: every sample >= lo
+            if piece.dtype.itemsize >= 8:
+                piece = piece.astype(np.intp)  # bincount will not cast uint64 itself
+        elif lo:
+            piece = piece.astype(np.intp) - lo
+        total += np.bincount(piece, minlength=total.size)
+    present = np.flatnonzero(total)
+    return {int(v) + lo: int(total[v]) for v in present}
+
+
+def otsu_threshold(data: np.ndarray, bins: int = 256) -> float:
+    """Otsu (1979): the cut of a ``bins``-bin histogram over [min, max] that maximises the
+    between-class variance. Returns the centre of the last bin of the lower class, the value
+    skimage.filters.threshold_otsu(nbins=bins) gives for float data (NaN samples are ignored)."""
+    data = np.asarray(data)
+    if data.dtype == np.bool_:
+        data = data.view(np.uint8)
+    if data.dtype.kind not in "uif":
+        raise ValueError(f"otsu_threshold() needs numeric data, not {data.dtype}")
+    if data.dtype.kind == "f":
+        lo, hi = float(np.nanmin(data)), float(np.nanmax(data))
+    else:
+        lo, hi = float(data.min()), float(data.max())
+    if not (np.isfinite(lo) and np.isfinite(hi)):
+        raise ValueError("otsu_threshold() needs finite samples")
+    if lo == hi:
+        return lo
+    hist = np.zeros(bins, dtype=np.int64)
+    for piece in slabs(data):
+        hist += np.histogram(piece, bins=bins, range=(lo, hi))[0]
+    edges = np.linspace(lo, hi, bins + 1)
+    centers = 0.5 * (edges[:-1] + edges[1:])
+    w0 = np.cumsum(hist)[:-1].astype(np.float64)  # weight of the lower class for cut after bin k
+    total = float(hist.sum())
+    w1 = total - w0
+    s0 = np.cumsum(hist * centers)[:-1]
+    mean_all = float((hist * centers).sum()) / total
+    with np.errstate(divide="ignore", invalid="ignore"):
+        # between-class variance w0 w1 (m0 - m1)^2 / total^2, written with the lower class only
+        between = (mean_all * w0 - s0) ** 2 / (w0 * w1)
+    between[(w0 == 0) | (w1 == 0)] = -1.0
+    k = int(np.argmax(between))
+    return float(centers[k])
