@@ -1,0 +1,183 @@
+"""
+cdray core: chessboard-distance voxel traversal (Sramek 1994)
+"""
+from __future__ import annotations
+import collections.abc
+import numpy
+import numpy.typing
+import typing
+__all__: list[str] = ['Camera', 'Cancelled', 'Scene', 'chessboard_distance', 'label_stats']
+class Cancelled(Exception):
+    pass
+class Scene:
+    """
+    A prepared voxel scene (use cdray.Scene, the Python face, instead).
+    """
+    @staticmethod
+    def from_gray(volume: numpy.ndarray, threshold: typing.SupportsFloat | typing.SupportsIndex, mode: str, affine: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> Scene:
+        ...
+    @staticmethod
+    def from_labels(volume: numpy.ndarray, visible: collections.abc.Sequence[typing.SupportsInt | typing.SupportsIndex], mode: str, affine: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> Scene:
+        ...
+    def cast(self, origins: typing.Any, directions: typing.Any, algorithm: str = 'cd', t_min: typing.Any = 0.0, t_max: typing.Any = ..., threads: typing.SupportsInt | typing.SupportsIndex = 0, clip_to_objects: bool = True) -> tuple:
+        """
+        Cast world-space rays; returns (hit, t, position, normal, label, voxel, steps).
+        """
+    def render(self, camera: Camera, algorithm: str = 'cd', outputs: collections.abc.Sequence[str] = ['shaded', 'depth'], threads: typing.SupportsInt | typing.SupportsIndex = 0, progress: typing.Any = None, samples: typing.SupportsInt | typing.SupportsIndex = 1, jitter: bool = True, seed: typing.SupportsInt | typing.SupportsIndex = 0, clip_to_objects: bool = True, coherence: bool = True, color_labels: collections.abc.Sequence[typing.SupportsInt | typing.SupportsIndex] = [], colors: collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex] = [], ambient: typing.SupportsFloat | typing.SupportsIndex = 0.15000000596046448, interval: typing.SupportsFloat | typing.SupportsIndex = 0.1, tile: typing.SupportsInt | typing.SupportsIndex = 32) -> dict:
+        """
+        Render from a camera; returns a dict of the requested buffers and 'stats'. Raises Cancelled.
+        """
+    @property
+    def affine(self) -> numpy.typing.NDArray[numpy.float64]:
+        ...
+    @property
+    def background(self) -> float:
+        ...
+    @property
+    def is_gray(self) -> bool:
+        ...
+    @property
+    def mode(self) -> str:
+        ...
+    @property
+    def nbytes(self) -> int:
+        ...
+    @property
+    def object_bounds(self) -> typing.Any:
+        ...
+    @property
+    def shape(self) -> tuple[int, int, int]:
+        ...
+    @property
+    def storage_bits(self) -> int:
+        ...
+    @property
+    def threshold(self) -> float:
+        ...
+class Camera:
+    """
+    Blender's camera model (perspective and orthographic), parameter for parameter.
+    
+    Pixel coordinates are continuous with (0, 0) at the bottom-left corner of the image; pixel
+    (col, row) has its centre at (col + 0.5, row + 0.5) and row 0 is the bottom row. The camera looks
+    down its local -Z with +Y up; matrix_world's axes are normalised as Blender does, so object scale
+    does not change the view. Depth is view-space depth along the camera's -Z (Blender's Z pass).
+    
+    Rays start on the near clip plane and their direction has camera-space z == -1, so a point
+    origin + t * direction has depth clip_start + t; t runs from 0 to t_max = clip_end - clip_start.
+    """
+    def __init__(self, matrix_world: typing.Any, *, type: str = 'PERSP', lens: typing.SupportsFloat | typing.SupportsIndex = 50.0, sensor_width: typing.SupportsFloat | typing.SupportsIndex = 36.0, sensor_height: typing.SupportsFloat | typing.SupportsIndex = 24.0, sensor_fit: str = 'AUTO', shift_x: typing.SupportsFloat | typing.SupportsIndex = 0.0, shift_y: typing.SupportsFloat | typing.SupportsIndex = 0.0, ortho_scale: typing.SupportsFloat | typing.SupportsIndex = 6.0, clip_start: typing.SupportsFloat | typing.SupportsIndex = 0.1, clip_end: typing.SupportsFloat | typing.SupportsIndex = 1000.0, width: typing.SupportsInt | typing.SupportsIndex = 1920, height: typing.SupportsInt | typing.SupportsIndex = 1080, pixel_aspect_x: typing.SupportsFloat | typing.SupportsIndex = 1.0, pixel_aspect_y: typing.SupportsFloat | typing.SupportsIndex = 1.0) -> None:
+        """
+        matrix_world: 4x4 array-like (the camera object's world matrix, rows as in Blender).
+        type: "PERSP" | "ORTHO"; sensor_fit: "AUTO" | "HORIZONTAL" | "VERTICAL".
+        width, height: the final pixel resolution (resolution_x/y * resolution_percentage / 100).
+        Raises ValueError for a bad enum, non-positive lens/sensor/ortho_scale/size/pixel aspect,
+        clip_start >= clip_end, or a non-affine / non-invertible matrix_world.
+        """
+    def __repr__(self) -> str:
+        ...
+    def depth_of(self, points: typing.Any) -> numpy.typing.NDArray[numpy.float64]:
+        """
+        View-space depth (along the camera's -Z) of (..., 3) world points -> (...).
+        """
+    def project(self, points: typing.Any) -> numpy.typing.NDArray[numpy.float64]:
+        """
+        Continuous pixel coordinates (..., 2) of (..., 3) world points: the inverse of ray(). Perspective:
+        NaN for points at depth <= 0.
+        """
+    def ray(self, px: typing.SupportsFloat | typing.SupportsIndex, py: typing.SupportsFloat | typing.SupportsIndex) -> tuple[numpy.typing.NDArray[numpy.float64], numpy.typing.NDArray[numpy.float64]]:
+        """
+        (origin (3,), direction (3,)) of the ray through continuous pixel coordinate (px, py).
+        """
+    def rays(self, samples: typing.SupportsInt | typing.SupportsIndex = 1, jitter: bool = True, seed: typing.SupportsInt | typing.SupportsIndex = 0) -> tuple[numpy.typing.NDArray[numpy.float64], numpy.typing.NDArray[numpy.float64]]:
+        """
+        Rays of every pixel: (origins, directions), each (H, W, 3) for samples == 1 (pixel centres) or
+        (H, W, samples**2, 3) for n x n samples per pixel. Row 0 is the bottom row. Sample s = sy*n + sx
+        of pixel (col, row) is at (col + (sx + u)/n, row + (sy + v)/n): u = v = 0.5 with jitter=False (a
+        regular grid), else u, v in [0, 1) from a fixed hash of (seed, col, row, s) (deterministic).
+        """
+    @property
+    def clip_end(self) -> float:
+        ...
+    @property
+    def clip_start(self) -> float:
+        ...
+    @property
+    def effective_sensor_fit(self) -> str:
+        """
+        'HORIZONTAL' or 'VERTICAL': the fit AUTO resolves to.
+        """
+    @property
+    def height(self) -> int:
+        ...
+    @property
+    def lens(self) -> float:
+        ...
+    @property
+    def matrix_camera_to_world(self) -> numpy.typing.NDArray[numpy.float64]:
+        """
+        matrix_world with normalised axes (Blender's matrix_world.normalized()).
+        """
+    @property
+    def matrix_world(self) -> numpy.typing.NDArray[numpy.float64]:
+        """
+        The matrix as given (4x4 copy, scale included).
+        """
+    @property
+    def ortho_scale(self) -> float:
+        ...
+    @property
+    def pixel_aspect_x(self) -> float:
+        ...
+    @property
+    def pixel_aspect_y(self) -> float:
+        ...
+    @property
+    def position(self) -> numpy.typing.NDArray[numpy.float64]:
+        ...
+    @property
+    def projection_matrix(self) -> numpy.typing.NDArray[numpy.float64]:
+        """
+        OpenGL-style projection, as Object.calc_matrix_camera(depsgraph, x=width, y=height, scale_x=pixel_aspect_x, scale_y=pixel_aspect_y).
+        """
+    @property
+    def sensor_fit(self) -> str:
+        ...
+    @property
+    def sensor_height(self) -> float:
+        ...
+    @property
+    def sensor_width(self) -> float:
+        ...
+    @property
+    def shift_x(self) -> float:
+        ...
+    @property
+    def shift_y(self) -> float:
+        ...
+    @property
+    def t_max(self) -> float:
+        """
+        clip_end - clip_start: the ray parameter at the far plane.
+        """
+    @property
+    def type(self) -> str:
+        ...
+    @property
+    def view_matrix(self) -> numpy.typing.NDArray[numpy.float64]:
+        """
+        World -> camera space: the inverse of matrix_camera_to_world.
+        """
+    @property
+    def width(self) -> int:
+        ...
+def chessboard_distance(mask: typing.Annotated[numpy.typing.ArrayLike, numpy.uint8], max_distance: typing.SupportsInt | typing.SupportsIndex = -1) -> numpy.typing.NDArray[numpy.int32]:
+    """
+    Chessboard distance of every False voxel of a 3-D mask to the nearest True voxel (0 on True
+    voxels), clamped at max_distance when it is >= 0; -1 everywhere (or max_distance) when the
+    mask has no True voxel. Returns int32 in Fortran order.
+    """
+def label_stats(volume: numpy.ndarray) -> tuple[numpy.typing.NDArray[numpy.int64], numpy.typing.NDArray[numpy.int64]]:
+    """
+    Distinct values of an integer 3-D array and their voxel counts (sorted).
+    """
