@@ -15,8 +15,9 @@ Algorithm parse_algorithm(const std::string& s) {
     if (s == "cd") return Algorithm::CD;
     if (s == "cd_tabulated") return Algorithm::CDTabulated;
     if (s == "cd_scaled") return Algorithm::CDScaled;
+    if (s == "octree") return Algorithm::Octree;
     throw InvalidArgument("unknown algorithm '" + s +
-                          "'; expected 'fvt', 'cd', 'cd_tabulated' or 'cd_scaled'");
+                          "'; expected 'fvt', 'cd', 'cd_tabulated', 'cd_scaled' or 'octree'");
 }
 
 const char* mode_name(Mode m) {
@@ -34,6 +35,7 @@ const char* algorithm_name(Algorithm a) {
         case Algorithm::CD: return "cd";
         case Algorithm::CDTabulated: return "cd_tabulated";
         case Algorithm::CDScaled: return "cd_scaled";
+        case Algorithm::Octree: return "octree";
     }
     return "?";
 }

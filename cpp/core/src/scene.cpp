@@ -69,7 +69,7 @@ struct Workspace {
 template <class Grid, Mode M>
 RayResult cast_ray(const Grid& g, const Domain& D, const glm::dmat4& inv, const glm::dmat3& lin_inv,
                    const glm::dmat3& nmat, glm::dvec3 o, glm::dvec3 d, double t_min, double t_max,
-                   Algorithm algo, double thr, Workspace ws) {
+                   Algorithm algo, double thr, Workspace ws, const Pyramid* pyramid) {
     RayResult res;
     // Scale the direction so its largest component is 1: t is rescaled on the way out, and no
     // product of tiny (even subnormal) components can underflow in the traversal or the cubic.
@@ -102,6 +102,7 @@ RayResult cast_ray(const Grid& g, const Domain& D, const glm::dmat4& inv, const 
             }
             case Algorithm::CDTabulated: found = traverse_cd(R, visitor, ws.tab, res.steps); break;
             case Algorithm::CDScaled: found = traverse_cd_scaled(R, visitor, ws.scaled, res.steps); break;
+            case Algorithm::Octree: found = traverse_octree(R, visitor, *pyramid, D.N, res.steps); break;
         }
         if (found) finish(visitor.hit);
     };
@@ -182,7 +183,35 @@ RayResult Scene::cast_one(const glm::dvec3& origin, const glm::dvec3& direction,
 }
 
 Caster::Caster(const Scene& scene, Algorithm algorithm, bool clip_to_objects)
-    : scene_(scene), algorithm_(algorithm), clip_(clip_to_objects) {}
+    : scene_(scene), algorithm_(algorithm), clip_(clip_to_objects),
+      pyramid_(algorithm == Algorithm::Octree ? &scene.pyramid() : nullptr) {}
+
+const Pyramid& Scene::pyramid() const {
+    std::lock_guard<std::mutex> lock(pyramid_cache_->mutex);
+    if (!pyramid_cache_->pyramid) {
+        std::visit(
+            [&](const auto& g) {
+                const Domain D = make_domain(mode_, dims_, g.objects, false);
+                const Dims& d = g.dims;
+                const index_t shift = mode_ == Mode::ZeroOrder ? 0 : 1;
+                const index_t limit = mode_ == Mode::ZeroOrder ? 0 : 1;  // candidate: distance <= limit
+                auto candidate = [&](index_t x, index_t y, index_t z) {
+                    const index_t v[3] = {std::clamp<index_t>(x - shift, 0, d.nx - 1),
+                                          std::clamp<index_t>(y - shift, 0, d.ny - 1),
+                                          std::clamp<index_t>(z - shift, 0, d.nz - 1)};
+                    return g.distance(d.offset(v[0], v[1], v[2])) <= limit;
+                };
+                pyramid_cache_->pyramid = std::make_unique<Pyramid>(Pyramid::build(D.N, candidate));
+            },
+            grid_);
+    }
+    return *pyramid_cache_->pyramid;
+}
+
+std::size_t Scene::pyramid_nbytes() const {
+    std::lock_guard<std::mutex> lock(pyramid_cache_->mutex);
+    return pyramid_cache_->pyramid ? pyramid_cache_->pyramid->nbytes() : 0;
+}
 
 RayResult Caster::cast(const glm::dvec3& origin, const glm::dvec3& direction, double t_min, double t_max) {
     RayResult res;
@@ -194,7 +223,7 @@ RayResult Caster::cast(const glm::dvec3& origin, const glm::dvec3& direction, do
                 constexpr Mode M = decltype(mc)::value;
                 res = cast_ray<std::decay_t<decltype(g)>, M>(g, D, S.inverse_, glm::dmat3(S.inverse_), S.normal_matrix_,
                                                              origin, direction, t_min, t_max, algorithm_,
-                                                             S.threshold(), Workspace{tab_, scaled_});
+                                                             S.threshold(), Workspace{tab_, scaled_}, pyramid_);
             });
         },
         S.grid_);

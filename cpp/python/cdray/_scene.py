@@ -12,7 +12,7 @@ from . import _core
 from ._render import DEFAULT_OUTPUTS, OUTPUTS, RenderResult, palette
 
 MODES = ("zero_order", "trilinear_center", "trilinear_vertex")
-ALGORITHMS = ("fvt", "cd", "cd_tabulated", "cd_scaled")
+ALGORITHMS = ("fvt", "cd", "cd_tabulated", "cd_scaled", "octree")
 MAX_LABEL = 2**31 - 1
 
 

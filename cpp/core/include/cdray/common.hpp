@@ -19,7 +19,7 @@ struct Dims {
 };
 
 enum class Mode { ZeroOrder, TrilinearCenter, TrilinearVertex };
-enum class Algorithm { FVT, CD, CDTabulated, CDScaled };
+enum class Algorithm { FVT, CD, CDTabulated, CDScaled, Octree };
 
 Mode parse_mode(const std::string& s);
 Algorithm parse_algorithm(const std::string& s);

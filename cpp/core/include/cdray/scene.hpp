@@ -3,6 +3,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <mutex>
 #include <variant>
 #include <vector>
 
@@ -11,6 +12,7 @@
 
 #include "cdray/grid.hpp"
 #include "cdray/prepare.hpp"
+#include "cdray/octree.hpp"
 #include "cdray/traverse.hpp"
 
 namespace cdray {
@@ -74,6 +76,7 @@ private:
     bool clip_;
     TabulatedSteps tab_;
     ScaledSteps scaled_;
+    const Pyramid* pyramid_;
 };
 
 class Scene {
@@ -100,6 +103,9 @@ public:
     double threshold() const;
     double background() const;
     const GridVariant& grid() const { return grid_; }
+    // The occupancy pyramid of the "octree" algorithm, built on first use (thread-safe).
+    const Pyramid& pyramid() const;
+    std::size_t pyramid_nbytes() const;
 
 private:
     friend class Caster;
@@ -109,6 +115,11 @@ private:
     Dims dims_;
     glm::dmat4 affine_{1.0}, inverse_{1.0};
     glm::dmat3 normal_matrix_{1.0};  // inverse transpose of the linear part: index -> world normals
+    struct PyramidCache {
+        std::mutex mutex;
+        std::unique_ptr<Pyramid> pyramid;
+    };
+    std::shared_ptr<PyramidCache> pyramid_cache_ = std::make_shared<PyramidCache>();
 };
 
 }  // namespace cdray
