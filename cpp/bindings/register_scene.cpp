@@ -63,7 +63,7 @@ Bound bound_of(const py::object& obj, py::ssize_t n, const char* what) {
 
 py::tuple cast_rays(const PyScene& self, const py::object& origins_obj, const py::object& directions_obj,
                     const std::string& algorithm, const py::object& t_min_obj, const py::object& t_max_obj,
-                    int threads, bool clip_to_objects) {
+                    int threads, bool clip_to_objects, bool traverse) {
     const Algorithm algo = parse_algorithm(algorithm);
     Rays origins = rays_of(origins_obj, "origins");
     Rays directions = rays_of(directions_obj, "directions");
@@ -97,6 +97,7 @@ py::tuple cast_rays(const PyScene& self, const py::object& origins_obj, const py
     py::array_t<std::int32_t> label(n);
     py::array_t<std::int64_t> voxel({n, py::ssize_t(3)});
     py::array_t<std::uint32_t> steps(n);
+    py::array_t<double> traversed(n);
     HitBuffers out;
     out.hit = reinterpret_cast<std::uint8_t*>(hit.mutable_data());
     out.t = t.mutable_data();
@@ -105,6 +106,7 @@ py::tuple cast_rays(const PyScene& self, const py::object& origins_obj, const py
     out.label = label.mutable_data();
     out.voxel = voxel.mutable_data();
     out.steps = steps.mutable_data();
+    out.traversed = traversed.mutable_data();
     RayBatch batch;
     batch.origins = o;
     batch.directions = d;
@@ -117,11 +119,12 @@ py::tuple cast_rays(const PyScene& self, const py::object& origins_obj, const py
     opt.algorithm = algo;
     opt.threads = threads;
     opt.clip_to_objects = clip_to_objects;
+    opt.traverse = traverse;
     {
         py::gil_scoped_release release;
         self.scene.cast(batch, opt, out);
     }
-    return py::make_tuple(hit, t, position, normal, label, voxel, steps);
+    return py::make_tuple(hit, t, position, normal, label, voxel, steps, traversed);
 }
 
 }  // namespace
@@ -161,8 +164,9 @@ void register_scene(py::module_& m) {
             py::arg("volume"), py::arg("threshold"), py::arg("mode"), py::arg("affine"))
         .def("cast", &cast_rays, py::arg("origins"), py::arg("directions"), py::arg("algorithm") = "cd",
              py::arg("t_min") = 0.0, py::arg("t_max") = kInf, py::arg("threads") = 0,
-             py::arg("clip_to_objects") = true,
-             "Cast world-space rays; returns (hit, t, position, normal, label, voxel, steps).")
+             py::arg("clip_to_objects") = true, py::arg("traverse") = true,
+             "Cast world-space rays; returns (hit, t, position, normal, label, voxel, steps, traversed).\n"
+             "traverse=False sets the rays up and stops before the traversal (for timing).")
         .def_property_readonly("shape",
                                [](const PyScene& s) {
                                    const Dims& d = s.scene.dims();

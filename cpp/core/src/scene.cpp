@@ -69,7 +69,7 @@ struct Workspace {
 template <class Grid, Mode M>
 RayResult cast_ray(const Grid& g, const Domain& D, const glm::dmat4& inv, const glm::dmat3& lin_inv,
                    const glm::dmat3& nmat, glm::dvec3 o, glm::dvec3 d, double t_min, double t_max,
-                   Algorithm algo, double thr, Workspace ws, const Pyramid* pyramid) {
+                   Algorithm algo, double thr, Workspace ws, const Pyramid* pyramid, bool traverse) {
     RayResult res;
     // Scale the direction so its largest component is 1: t is rescaled on the way out, and no
     // product of tiny (even subnormal) components can underflow in the traversal or the cubic.
@@ -80,6 +80,7 @@ RayResult cast_ray(const Grid& g, const Domain& D, const glm::dmat4& inv, const 
     const glm::dvec3 d_idx = lin_inv * d1;
     GridRay R;
     if (!setup_grid_ray(o_idx + glm::dvec3(D.shift), d_idx, D.N, D.lo, D.hi, t_lo, t_hi, R)) return res;
+    if (!traverse) return res;
 
     auto finish = [&](const CellHit& h) {
         res.hit = true;
@@ -105,6 +106,7 @@ RayResult cast_ray(const Grid& g, const Domain& D, const glm::dmat4& inv, const 
             case Algorithm::Octree: found = traverse_octree(R, visitor, *pyramid, D.N, res.steps); break;
         }
         if (found) finish(visitor.hit);
+        res.traversed = glm::length(d_idx) * ((found ? visitor.hit.t : R.t1) - R.t0);
     };
     if constexpr (M == Mode::ZeroOrder) {
         ZeroOrderVisitor<Grid> v(R, D.N, o_idx, d_idx, g);
@@ -182,8 +184,8 @@ RayResult Scene::cast_one(const glm::dvec3& origin, const glm::dvec3& direction,
     return c.cast(origin, direction, t_min, t_max);
 }
 
-Caster::Caster(const Scene& scene, Algorithm algorithm, bool clip_to_objects)
-    : scene_(scene), algorithm_(algorithm), clip_(clip_to_objects),
+Caster::Caster(const Scene& scene, Algorithm algorithm, bool clip_to_objects, bool traverse)
+    : scene_(scene), algorithm_(algorithm), clip_(clip_to_objects), traverse_(traverse),
       pyramid_(algorithm == Algorithm::Octree ? &scene.pyramid() : nullptr) {}
 
 const Pyramid& Scene::pyramid() const {
@@ -223,7 +225,8 @@ RayResult Caster::cast(const glm::dvec3& origin, const glm::dvec3& direction, do
                 constexpr Mode M = decltype(mc)::value;
                 res = cast_ray<std::decay_t<decltype(g)>, M>(g, D, S.inverse_, glm::dmat3(S.inverse_), S.normal_matrix_,
                                                              origin, direction, t_min, t_max, algorithm_,
-                                                             S.threshold(), Workspace{tab_, scaled_}, pyramid_);
+                                                             S.threshold(), Workspace{tab_, scaled_}, pyramid_,
+                                                             traverse_);
             });
         },
         S.grid_);
@@ -268,7 +271,7 @@ bool Caster::certify_miss(const glm::dvec3& origin, const glm::dvec3& direction,
 
 void Scene::cast(const RayBatch& rays, const CastOptions& opt, const HitBuffers& out) const {
     parallel_for(rays.n, 256, opt.threads, [&](std::size_t begin, std::size_t end) {
-        Caster caster(*this, opt.algorithm, opt.clip_to_objects);
+        Caster caster(*this, opt.algorithm, opt.clip_to_objects, opt.traverse);
         const double nan = std::numeric_limits<double>::quiet_NaN();
         for (std::size_t i = begin; i < end; ++i) {
             const double* o = rays.origins + 3 * i;
@@ -280,6 +283,7 @@ void Scene::cast(const RayBatch& rays, const CastOptions& opt, const HitBuffers&
             if (out.t) out.t[i] = r.t;
             if (out.label) out.label[i] = r.label;
             if (out.steps) out.steps[i] = r.steps;
+            if (out.traversed) out.traversed[i] = r.traversed;
             for (int k = 0; k < 3; ++k) {
                 if (out.position) out.position[3 * i + k] = r.hit ? r.position[k] : nan;
                 if (out.normal) out.normal[3 * i + k] = r.hit ? r.normal[k] : nan;

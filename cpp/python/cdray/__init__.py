@@ -3,6 +3,7 @@
 The compiled core is ``cdray._core``; this package is its Python face. See docs/api.md.
 """
 
+from . import phantoms
 from ._core import Camera, Cancelled
 from ._render import OUTPUTS, PointCloud, RenderResult, default_color, palette
 from ._scene import ALGORITHMS, MODES, Hits, Scene, chessboard_distance

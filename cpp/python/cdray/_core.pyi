@@ -19,9 +19,10 @@ class Scene:
     @staticmethod
     def from_labels(volume: numpy.ndarray, visible: collections.abc.Sequence[typing.SupportsInt | typing.SupportsIndex], mode: str, affine: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> Scene:
         ...
-    def cast(self, origins: typing.Any, directions: typing.Any, algorithm: str = 'cd', t_min: typing.Any = 0.0, t_max: typing.Any = ..., threads: typing.SupportsInt | typing.SupportsIndex = 0, clip_to_objects: bool = True) -> tuple:
+    def cast(self, origins: typing.Any, directions: typing.Any, algorithm: str = 'cd', t_min: typing.Any = 0.0, t_max: typing.Any = ..., threads: typing.SupportsInt | typing.SupportsIndex = 0, clip_to_objects: bool = True, traverse: bool = True) -> tuple:
         """
-        Cast world-space rays; returns (hit, t, position, normal, label, voxel, steps).
+        Cast world-space rays; returns (hit, t, position, normal, label, voxel, steps, traversed).
+        traverse=False sets the rays up and stops before the traversal (for timing).
         """
     def render(self, camera: Camera, algorithm: str = 'cd', outputs: collections.abc.Sequence[str] = ['shaded', 'depth'], threads: typing.SupportsInt | typing.SupportsIndex = 0, progress: typing.Any = None, samples: typing.SupportsInt | typing.SupportsIndex = 1, jitter: bool = True, seed: typing.SupportsInt | typing.SupportsIndex = 0, clip_to_objects: bool = True, coherence: bool = True, color_labels: collections.abc.Sequence[typing.SupportsInt | typing.SupportsIndex] = [], colors: collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex] = [], ambient: typing.SupportsFloat | typing.SupportsIndex = 0.15000000596046448, interval: typing.SupportsFloat | typing.SupportsIndex = 0.1, tile: typing.SupportsInt | typing.SupportsIndex = 32) -> dict:
         """

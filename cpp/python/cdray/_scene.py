@@ -27,6 +27,7 @@ class Hits:
     label: np.ndarray  # (N,) int32, 0 on a miss
     voxel: np.ndarray  # (N, 3) int64 index of the cell holding the hit, -1 on a miss
     steps: np.ndarray  # (N,) uint32 cells the traversal examined
+    traversed: np.ndarray  # (N,) float64 index-space length covered (clipped start to hit or exit)
 
     def __len__(self) -> int:
         return len(self.hit)
@@ -213,18 +214,25 @@ class Scene:
         threads: int | None = None,
         *,
         clip_to_objects: bool = True,
+        traverse: bool = True,
     ) -> Hits:
-        """Cast world-space rays ``origin + t * direction``; see docs/api.md for every field."""
+        """Cast world-space rays ``origin + t * direction``; see docs/api.md for every field.
+
+        ``clip_to_objects=False`` traverses from the array's boundary instead of the 1-cells'
+        bounds (same answers); ``traverse=False`` stops every ray before its traversal (all
+        misses), which benchmarks subtract to get pure traversal time, as the paper does.
+        """
         if algorithm not in ALGORITHMS:
             raise ValueError(f"unknown algorithm {algorithm!r}; expected one of {ALGORITHMS}")
         origins = _float_rays(origins, "origins")
         directions = _float_rays(directions, "directions")
         if threads is not None and (not isinstance(threads, (int, np.integer)) or threads < 1):
             raise ValueError(f"threads must be a positive integer or None, got {threads!r}")
-        hit, t, position, normal, label, voxel, steps = self._core.cast(
-            origins, directions, algorithm, t_min, t_max, 0 if threads is None else int(threads), clip_to_objects
+        out = self._core.cast(
+            origins, directions, algorithm, t_min, t_max, 0 if threads is None else int(threads),
+            bool(clip_to_objects), bool(traverse),
         )
-        return Hits(hit, t, position, normal, label, voxel, steps)
+        return Hits(*out)
 
     def render(
         self,

@@ -38,12 +38,14 @@ struct HitBuffers {
     std::int32_t* label = nullptr;
     std::int64_t* voxel = nullptr;  // (n, 3)
     std::uint32_t* steps = nullptr;
+    double* traversed = nullptr;  // index-space length the traversal covered
 };
 
 struct CastOptions {
     Algorithm algorithm = Algorithm::CD;
     int threads = 0;                // 0: all cores
     bool clip_to_objects = true;    // clip rays to the bounds of the 1-cells, not only the array
+    bool traverse = true;           // false: set rays up and stop before the traversal (benchmarks)
 };
 
 // One ray's answer, in world space.
@@ -54,6 +56,7 @@ struct RayResult {
     std::int32_t label = 0;
     Cell voxel{-1, -1, -1};
     std::uint32_t steps = 0;
+    double traversed = 0.0;  // index-space length from the clipped start to the hit or the exit
 };
 
 class Scene;
@@ -62,7 +65,7 @@ class Scene;
 // make one per worker (cheap).
 class Caster {
 public:
-    Caster(const Scene& scene, Algorithm algorithm, bool clip_to_objects = true);
+    Caster(const Scene& scene, Algorithm algorithm, bool clip_to_objects = true, bool traverse = true);
     RayResult cast(const glm::dvec3& origin, const glm::dvec3& direction, double t_min, double t_max);
     // True when the ray provably passes no 1-cell AND every parallel ray offset from it by a
     // vector with max-norm <= r in index space (and with the same t range) misses too. See
@@ -74,6 +77,7 @@ private:
     const Scene& scene_;
     Algorithm algorithm_;
     bool clip_;
+    bool traverse_;
     TabulatedSteps tab_;
     ScaledSteps scaled_;
     const Pyramid* pyramid_;
