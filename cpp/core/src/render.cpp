@@ -1,16 +1,19 @@
 // Rendering: tiles of pixels on worker threads, the calling thread reports progress.
 //
-// Ray coherence (the paper's closing idea), orthographic cameras. All pixel rays share one
+// Ray coherence (the paper's closing idea). Orthographic cameras: all pixel rays share one
 // direction and one t range [0, clip_end - clip_start], and a ray B of a block of pixels is the
-// witness ray A shifted by an in-plane vector delta: B(t) = A(t) + delta. If every index-space
-// delta of the block has max-norm <= r (r an integer), then for every point x, floor(x + delta)
-// differs from floor(x) by at most r per axis. Caster::certify_miss traverses A through the
+// witness ray A shifted by an in-plane vector delta: B(t) = A(t) + delta. Perspective cameras:
+// B(t) = A(t) + delta(t) with delta(t) = (clip_start + t) (d_B - d_A), growing with depth; only
+// points of B inside the 1-cell box matter, so |delta| is bounded by its value at the box's
+// largest depth. If every index-space delta of the block has max-norm <= r (r an integer), then
+// for every point x, floor(x + delta) differs from floor(x) by at most r per axis. Caster::certify_miss traverses A through the
 // 1-cell box grown by r with jumps shortened to n - r (visit.hpp, WitnessVisitor): every point of
 // A within that box then lies in a cell whose cube of radius r holds no 1-cell. A point of B
 // inside the 1-cell box comes from a point of A inside the grown box, so B passes no 1-cell:
-// B misses, exactly as if it had been cast. The safe radius for a block of B x B pixels around
-// its centre is r = ceil(B/2 * max_k(|ex_k| + |ey_k|)) with ex, ey the index-space vectors of one
-// pixel step. Blocks that are not certified are split in four, down to 2 x 2, then cast.
+// B misses, exactly as if it had been cast (at the same t, so also within the same t range).
+// The safe radius for a block of B x B pixels around its centre is
+// r = ceil(B/2 * max_k(|ex_k| + |ey_k|)) with ex, ey the index-space vectors of one pixel step
+// (perspective: at the box's largest depth). Blocks that are not certified are split in four, down to 2 x 2, then cast.
 #include "cdray/render.hpp"
 
 #include <algorithm>
@@ -38,11 +41,29 @@ struct CoherencePlan {
 
 CoherencePlan plan_coherence(const Scene& scene, const Camera& cam, const RenderRequest& req) {
     CoherencePlan plan;
-    if (!req.coherence || cam.params().type != CameraType::Orthographic) return plan;
+    if (!req.coherence) return plan;
+    const IndexBox ob = scene.object_bounds();
+    if (ob.empty()) return plan;  // every ray is culled by the box anyway
     const glm::dmat3 c2w(cam.camera_to_world());
     const glm::dmat3 w2i(glm::inverse(scene.affine()));
-    const glm::dvec3 ex = w2i * (c2w * glm::dvec3(cam.plane_dx(), 0.0, 0.0));
-    const glm::dvec3 ey = w2i * (c2w * glm::dvec3(0.0, cam.plane_dy(), 0.0));
+    // Index-space offset between the rays of neighbouring pixels: constant for orthographic
+    // cameras; for perspective ones (rays through the eye, directions (x, y, -1) in camera space,
+    // origins at depth clip_start) the offset at depth z is z times the depth-1 offset, so
+    // within the 1-cell box it is bounded by the box's largest depth.
+    double scale = 1.0;
+    if (cam.params().type == CameraType::Perspective) {
+        const double pad = scene.mode() == Mode::ZeroOrder ? 0.5 : (scene.mode() == Mode::TrilinearCenter ? 1.5 : 1.0);
+        double far = 0.0;
+        for (int c = 0; c < 8; ++c) {
+            const glm::dvec3 idx{(c & 1) ? ob.hi[0] + pad : ob.lo[0] - pad, (c & 2) ? ob.hi[1] + pad : ob.lo[1] - pad,
+                                 (c & 4) ? ob.hi[2] + pad : ob.lo[2] - pad};
+            far = std::max(far, cam.depth_of(glm::dvec3(scene.affine() * glm::dvec4(idx, 1.0))));
+        }
+        scale = std::min(far, cam.params().clip_end);
+        if (!(scale > 0.0)) return plan;  // the box is behind the camera: every ray is culled
+    }
+    const glm::dvec3 ex = w2i * (c2w * glm::dvec3(cam.plane_dx(), 0.0, 0.0)) * scale;
+    const glm::dvec3 ey = w2i * (c2w * glm::dvec3(0.0, cam.plane_dy(), 0.0)) * scale;
     double spread = 0.0;  // max-norm growth per pixel of in-plane offset along both axes
     for (int k = 0; k < 3; ++k) spread = std::max(spread, std::abs(ex[k]) + std::abs(ey[k]));
     for (int b : {16, 8, 4}) {

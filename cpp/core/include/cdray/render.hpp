@@ -20,7 +20,7 @@ struct RenderRequest {
     bool jitter = true;    // jittered (stratified) samples when samples > 1
     std::uint64_t seed = 0;
     bool clip_to_objects = true;  // skip 1: clip rays to the 1-cell bounds
-    bool coherence = true;        // skip 2: ray coherence (orthographic cameras)
+    bool coherence = true;        // skip 2: ray coherence (certified blocks of rays)
     int tile = 32;                // tile edge in pixels
     // Shading: colour per label (sorted labels, 3 floats each); others get `fallback`.
     std::vector<std::int32_t> color_labels;
