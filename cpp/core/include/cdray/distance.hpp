@@ -27,18 +27,18 @@ namespace cdray {
 
 namespace detail {
 
-// a <- min(a, step(b)) elementwise, where step(code) is the code one voxel further away.
-template <typename T>
-inline T dist_step(T code, T L, T cap) {
-    const T e = std::max(code, L);
-    return e < cap ? T(e + 1) : cap;
-}
-
 // One pass (forward when dir = +1, backward when dir = -1) over an x-fastest array.
+// Each row is worked on in the distance domain (dist = max(code, L) - L, sources 0), where the
+// serial dependency along x is a two-operation chain (add one, take the minimum), then written
+// back: sources keep their label codes, the rest become L + dist. dist never exceeds cap - L, so
+// dist + 1 fits in T.
 template <typename T>
-void chamfer_pass(T* a, const Dims& dims, T L, T cap, int dir, std::vector<T>& v, std::vector<T>& h) {
+void chamfer_pass(T* a, const Dims& dims, T L, T cap, int dir, std::vector<T>& v_buf, std::vector<T>& d_buf) {
     const index_t nx = dims.nx, ny = dims.ny, nz = dims.nz;
     const index_t slice = nx * ny;
+    const T dcap = T(cap - L);
+    T* __restrict v = v_buf.data();
+    T* __restrict d = d_buf.data();
     for (index_t zi = 0; zi < nz; ++zi) {
         const index_t z = dir > 0 ? zi : nz - 1 - zi;
         const index_t zp = z - dir;  // the previous slice in pass order
@@ -47,16 +47,15 @@ void chamfer_pass(T* a, const Dims& dims, T L, T cap, int dir, std::vector<T>& v
             const index_t y = dir > 0 ? yi : ny - 1 - yi;
             const index_t yp = y - dir;  // the previous row in pass order
             const bool have_prev_row = yp >= 0 && yp < ny;
-            T* row = a + z * slice + y * nx;
-            // Vertical min of the neighbour rows already final in this pass.
-            bool any = false;
-            auto take = [&](const T* src) {
-                if (!any) {
-                    std::copy(src, src + nx, v.begin());
-                    any = true;
-                } else {
+            T* __restrict row = a + z * slice + y * nx;
+            for (index_t x = 0; x < nx; ++x) d[x] = T(std::max(row[x], L) - L);
+            // Vertical min of the (up to 4) neighbour rows already final in this pass.
+            int rows = 0;
+            auto take = [&](const T* __restrict src) {
+                if (rows++ == 0)
+                    for (index_t x = 0; x < nx; ++x) v[x] = src[x];
+                else
                     for (index_t x = 0; x < nx; ++x) v[x] = std::min(v[x], src[x]);
-                }
             };
             if (have_prev_row) take(a + z * slice + yp * nx);
             if (have_prev_slice) {
@@ -65,22 +64,26 @@ void chamfer_pass(T* a, const Dims& dims, T L, T cap, int dir, std::vector<T>& v
                 if (y > 0) take(ps + (y - 1) * nx);
                 if (y + 1 < ny) take(ps + (y + 1) * nx);
             }
-            if (any) {
-                // Horizontal min of 3, then one step further away, then merge.
-                if (nx == 1) {
-                    h[0] = v[0];
-                } else {
-                    h[0] = std::min(v[0], v[1]);
-                    for (index_t x = 1; x + 1 < nx; ++x) h[x] = std::min(std::min(v[x - 1], v[x]), v[x + 1]);
-                    h[nx - 1] = std::min(v[nx - 2], v[nx - 1]);
+            if (rows > 0) {
+                // To the distance domain, horizontal min of 3, one step further away, merge.
+                for (index_t x = 0; x < nx; ++x) v[x] = T(std::max(v[x], L) - L);
+                T left = v[0];
+                for (index_t x = 0; x < nx; ++x) {
+                    const T right = x + 1 < nx ? v[x + 1] : v[x];
+                    const T m = std::min(std::min(left, v[x]), right);
+                    left = v[x];
+                    d[x] = std::min(d[x], T(m + 1));
                 }
-                for (index_t x = 0; x < nx; ++x) row[x] = std::min(row[x], dist_step(h[x], L, cap));
             }
             // The serial dependency along the row.
             if (dir > 0) {
-                for (index_t x = 1; x < nx; ++x) row[x] = std::min(row[x], dist_step(row[x - 1], L, cap));
+                for (index_t x = 1; x < nx; ++x) d[x] = std::min(d[x], T(d[x - 1] + 1));
             } else {
-                for (index_t x = nx - 2; x >= 0; --x) row[x] = std::min(row[x], dist_step(row[x + 1], L, cap));
+                for (index_t x = nx - 2; x >= 0; --x) d[x] = std::min(d[x], T(d[x + 1] + 1));
+            }
+            for (index_t x = 0; x < nx; ++x) {
+                const T dd = std::min(d[x], dcap);
+                row[x] = dd == 0 ? row[x] : T(L + dd);
             }
         }
     }
