@@ -54,28 +54,29 @@ void grow(IndexBox& box, index_t x, index_t y, index_t z) {
     box.hi = {std::max(box.hi[0], x), std::max(box.hi[1], y), std::max(box.hi[2], z)};
 }
 
-// Write code(value) for every voxel into out (x fastest); track the object bounds.
+// Write code(value) for every voxel into out (x fastest); track the bounds of the voxels whose
+// code is not `background`.
 template <typename S, typename T, typename Code>
 void encode(const SourceArray& src, T* out, T background, Code&& code, IndexBox& box) {
     const S* p = static_cast<const S*>(src.data);
     const Dims& d = src.dims;
+    const index_t sx = src.stride[0];
     for (index_t z = 0; z < d.nz; ++z)
         for (index_t y = 0; y < d.ny; ++y) {
             const S* row = p + z * src.stride[2] + y * src.stride[1];
-            T* o = out + d.offset(0, y, z);
-            index_t first = -1, last = -1;
-            for (index_t x = 0; x < d.nx; ++x) {
-                const T c = code(row[x * src.stride[0]]);
-                o[x] = c;
-                if (c != background) {
-                    if (first < 0) first = x;
-                    last = x;
-                }
-            }
-            if (first >= 0) {
-                grow(box, first, y, z);
-                grow(box, last, y, z);
-            }
+            T* __restrict o = out + d.offset(0, y, z);
+            if (sx == 1)
+                for (index_t x = 0; x < d.nx; ++x) o[x] = code(row[x]);
+            else
+                for (index_t x = 0; x < d.nx; ++x) o[x] = code(row[x * sx]);
+            unsigned any = 0;  // vectorisable "is anything in this row an object?"
+            for (index_t x = 0; x < d.nx; ++x) any |= unsigned(o[x] != background);
+            if (!any) continue;
+            index_t first = 0, last = d.nx - 1;
+            while (o[first] == background) ++first;
+            while (o[last] == background) --last;
+            grow(box, first, y, z);
+            grow(box, last, y, z);
         }
 }
 
@@ -129,7 +130,7 @@ template <typename T>
 LabelGrid<T> prepare_labels(const SourceArray& src, const std::vector<std::int64_t>& visible) {
     LabelGrid<T> g;
     g.dims = src.dims;
-    g.codes.resize(static_cast<size_t>(src.dims.count()));
+    g.codes.resize(static_cast<size_t>(src.dims.count()));  // (zero fill: one cheap pass)
     const std::int64_t max_visible = visible.empty() ? 0 : visible.back();
     if (max_visible > std::int64_t(LabelGrid<T>::L))
         throw InvalidArgument("label " + std::to_string(max_visible) + " does not fit the storage type");
@@ -142,7 +143,16 @@ LabelGrid<T> prepare_labels(const SourceArray& src, const std::vector<std::int64
     const T far = LabelGrid<T>::cap;
     dispatch_dtype(src.dtype, [&](auto tag) {
         using S = decltype(tag);
-        if constexpr (std::is_integral_v<S>) {
+        if constexpr (std::is_integral_v<S> && sizeof(S) <= 2) {
+            // Narrow sources: one table lookup per voxel (indexed by the value's bit pattern).
+            using U = std::make_unsigned_t<S>;
+            std::vector<T> lut(size_t(1) << (8 * sizeof(S)), far);
+            for (std::int64_t l : visible) {
+                if (l <= std::int64_t(std::numeric_limits<S>::max())) lut[size_t(U(S(l)))] = T(l);
+            }
+            const T* table_p = lut.data();
+            encode<S, T>(src, g.codes.data(), far, [table_p](S v) { return table_p[U(v)]; }, g.objects);
+        } else if constexpr (std::is_integral_v<S>) {
             auto code = [&](S v) -> T {
                 if constexpr (std::is_signed_v<S>) {
                     if (v < 0) return far;
