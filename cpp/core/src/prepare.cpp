@@ -107,7 +107,7 @@ LabelStats label_stats(const SourceArray& src) {
                         throw InvalidArgument("label " + std::to_string(hi) + " is beyond the encodable range 0 .. 2**31-1");
                 }
                 const std::int64_t lo64 = std::int64_t(lo), hi64 = std::int64_t(hi);
-                if (hi64 - lo64 < (std::int64_t(1) << 24)) {
+                if (hi64 - lo64 < (std::int64_t(1) << 20)) {
                     std::vector<std::int64_t> h(size_t(hi64 - lo64 + 1), 0);
                     for_each_value<S>(src, [&](S v) { ++h[size_t(std::int64_t(v) - lo64)]; });
                     for (size_t i = 0; i < h.size(); ++i)
@@ -134,12 +134,20 @@ LabelGrid<T> prepare_labels(const SourceArray& src, const std::vector<std::int64
     const std::int64_t max_visible = visible.empty() ? 0 : visible.back();
     if (max_visible > std::int64_t(LabelGrid<T>::L))
         throw InvalidArgument("label " + std::to_string(max_visible) + " does not fit the storage type");
-    // Visible labels map to themselves, everything else to "far background".
-    std::vector<std::uint8_t> table(size_t(max_visible) + 1, 0);
-    for (std::int64_t l : visible) {
+    // Visible labels map to themselves, everything else to "far background". A bitmap up to
+    // 2^20 labels, a binary search in the sorted list beyond (memory must not grow with the
+    // largest label value).
+    for (std::int64_t l : visible)
         if (l < 1) throw InvalidArgument("visible labels must be >= 1, got " + std::to_string(l));
-        table[size_t(l)] = 1;
-    }
+    const bool use_bitmap = max_visible < (std::int64_t(1) << 20);
+    std::vector<std::uint8_t> table(use_bitmap ? size_t(max_visible) + 1 : 0, 0);
+    if (use_bitmap)
+        for (std::int64_t l : visible) table[size_t(l)] = 1;
+    auto is_visible = [&](std::uint64_t u) {
+        if (u > std::uint64_t(max_visible)) return false;
+        if (use_bitmap) return table[size_t(u)] != 0;
+        return std::binary_search(visible.begin(), visible.end(), std::int64_t(u));
+    };
     const T far = LabelGrid<T>::cap;
     dispatch_dtype(src.dtype, [&](auto tag) {
         using S = decltype(tag);
@@ -158,7 +166,7 @@ LabelGrid<T> prepare_labels(const SourceArray& src, const std::vector<std::int64
                     if (v < 0) return far;
                 }
                 const auto u = static_cast<std::uint64_t>(v);
-                return (u <= std::uint64_t(max_visible) && table[size_t(u)]) ? T(u) : far;
+                return is_visible(u) ? T(u) : far;
             };
             encode<S, T>(src, g.codes.data(), far, code, g.objects);
         } else {

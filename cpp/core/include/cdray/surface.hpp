@@ -125,11 +125,21 @@ inline double refine_root(const Cubic& g, double lo, double hi) {
 }
 
 // First s in [0, S] where g(s) >= 0; false when there is none.
-inline bool first_root(const Cubic& g, double S, double& s_out) {
+//
+// touch_eps > 0 marks s = 0 as a face the ray crossed from a neighbouring cell. A value there
+// that reaches the threshold by no more than touch_eps (the rounding error of evaluating g) and
+// falls below it into the cell is a tangential touch of a surface the previous cell ended on:
+// it is passed over (touches may be reported or not, docs/api.md), since its normal, taken from
+// this cell's gradient, would face along the ray. The first cell of a ray passes 0 (start-inside
+// rule: at or above the threshold at t_min is a hit).
+inline bool first_root(const Cubic& g, double S, double& s_out, double touch_eps = 0.0) {
     double g_lo = g(0.0);
     if (g_lo >= 0.0) {
-        s_out = 0.0;
-        return true;
+        if (!(g_lo <= touch_eps && g.slope(0.0) < 0.0)) {
+            s_out = 0.0;
+            return true;
+        }
+        g_lo = -touch_eps;  // a touch: search on as if just below the threshold
     }
     if (!(S > 0.0)) return false;
     double split[2];

@@ -160,10 +160,14 @@ struct TrilinearVisitor : VisitorBase {
         const dvec3 u0 = o_idx + t_enter * d_idx - lo;
         double best = kInf;
         int best_q = -1;
+        const bool entered = !(first && face < 0);  // s = 0 lies on a face shared with a cell before
         for (int q = 0; q < cf.count; ++q) {
             if (cf.f[q].max_value() < thr) continue;
+            // Rounding error of evaluating the cubic: a few ulps of the largest value involved.
+            const double touch_eps =
+                entered ? 64.0 * 2.220446049250313e-16 * (std::max(std::abs(cf.f[q].max_value()), std::abs(cf.f[q].min_value())) + std::abs(thr)) : 0.0;
             double s;
-            if (first_root(cf.f[q].along(u0, d_idx, thr), S, s) && s < best) {
+            if (first_root(cf.f[q].along(u0, d_idx, thr), S, s, touch_eps) && s < best) {
                 best = s;
                 best_q = q;
             }
