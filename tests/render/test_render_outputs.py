@@ -149,3 +149,16 @@ def test_jitter_seed_determinism():
     np.testing.assert_array_equal(a.shaded, b.shaded)
     assert not np.array_equal(a.shaded, c.shaded)
     assert not np.array_equal(a.shaded, g.shaded)
+
+
+@pytest.mark.parametrize("cam_name", list(CAMS))
+def test_rays_are_cast_only_for_what_is_asked(cam_name):
+    """samples = 2: `shaded` alone needs the 4 sub-pixel rays only; any other output adds the
+    centre ray. Every ray is either cast or skipped by coherence."""
+    cam = CAMS[cam_name]
+    n = cam.width * cam.height
+    for outputs, per_pixel in ((("shaded",), 4), (("shaded", "depth"), 5), (("label",), 1), (("steps",), 1)):
+        for coherence in (True, False):
+            s = LABEL_SCENE.render(cam, outputs=outputs, samples=2, coherence=coherence).stats
+            assert s["rays_cast"] + s["rays_skipped"] == per_pixel * n, (outputs, coherence, s)
+            assert s["pixels"] == n

@@ -63,7 +63,7 @@ CAMERAS = {
     "ortho_vertical_portrait": (dict(type="ORTHO", ortho_scale=46.0, width=70, height=96, sensor_fit="VERTICAL",
                                      shift_x=-0.05), (-47.0, -13.0, -52.0), (0.3, -1.0, 0.2)),
     "persp_horizontal": (dict(type="PERSP", lens=30.0, width=120, height=72, sensor_fit="HORIZONTAL",
-                              shift_x=-0.07, shift_y=0.05), (-25.0, 35.0, 15.0), (0.0, 0.0, 1.0)),
+                              shift_x=-0.07, shift_y=0.05, pixel_aspect_y=1.25), (-25.0, 35.0, 15.0), (0.0, 0.0, 1.0)),
     "persp_vertical_portrait": (dict(type="PERSP", lens=42.0, sensor_height=20.0, width=64, height=100,
                                      sensor_fit="VERTICAL", shift_y=-0.06), (61.0, 18.0, -40.0), (-0.4, 1.0, 0.3)),
 }
@@ -71,7 +71,9 @@ CAMERAS = {
 
 def make_camera(name):
     kw, offset, up = CAMERAS[name]
-    return cdray.Camera(look_at(MID + np.array(offset), MID, up=up), clip_start=0.5, clip_end=400.0, **kw)
+    scale = 2.5 if name == "ortho_vertical_portrait" else 1.0  # a scaled camera object: no effect on the view
+    return cdray.Camera(look_at(MID + np.array(offset), MID, up=up, scale=scale), clip_start=0.5, clip_end=400.0,
+                        **kw)
 
 
 def half_diag():
@@ -181,6 +183,12 @@ def test_render_matches_spheres(kind, mode, cam_name):
     else:
         assert set(np.unique(lab)) <= set(LABELS.tolist())
         which = np.searchsorted(LABELS, lab)
+    if kind == "labels":
+        # a ray that enters sphere s's shrunk ball before any other sphere's grown ball shows s
+        others = np.stack([np.min(np.delete(t_out, s, axis=0), axis=0) for s in range(len(RADII))])
+        first = t_in < others  # (S, H, W)
+        for s_, l in enumerate(LABELS):
+            assert np.all(res.label[first[s_]] == l), f"pixels of sphere {l} show another label"
     sd = dist[np.arange(len(which)), which]
     over = np.abs(sd) - tol[which]
     assert over.max() <= EPS, f"position off its sphere by {np.abs(sd)[np.argmax(over)]:.4f} > tol"

@@ -147,3 +147,25 @@ def test_progress_with_samples_and_ortho():
                        progress_interval=0.001)
     assert calls[-1] == (tiles(cam), tiles(cam)) == (3 * 3, 9)
     assert res.shaded is not None
+
+
+def test_keyboard_interrupt_in_progress_propagates():
+    """Ctrl-C inside the callback (a BaseException, not an Exception) reaches the caller too."""
+
+    def interrupt(done, total):
+        raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        SCENE.render(camera(300, 200), progress=interrupt, progress_interval=0.001)
+    assert np.any(SCENE.render(camera(40, 30)).label != 0)
+
+
+@pytest.mark.parametrize("ret, cancels", [(np.False_, True), (np.True_, False), (0, True), (1, False)])
+def test_progress_return_values(ret, cancels):
+    """numpy bools and ints count by their truth value (only a false value cancels)."""
+    cam = camera(40, 40)
+    if cancels:
+        with pytest.raises(cdray.Cancelled):
+            SCENE.render(cam, progress=lambda d, t: ret, progress_interval=0.001)
+    else:
+        assert SCENE.render(cam, progress=lambda d, t: ret, progress_interval=0.001).label is not None

@@ -9,6 +9,8 @@ covers them too since 2e87c6c) from far away, close up and inside the volume.
 
 from __future__ import annotations
 
+import zlib
+
 import numpy as np
 import pytest
 from scipy import ndimage
@@ -154,7 +156,7 @@ def _check(sc, cam, context, clip_exact=True):
 @pytest.mark.parametrize("mode", MODES)
 @pytest.mark.parametrize("name", list(PHANTOMS))
 def test_skips_are_exact_rotated_anisotropic(name, mode):
-    rng = np.random.default_rng(hash((name, mode)) % 2**32)
+    rng = np.random.default_rng(zlib.crc32(f"{name}/{mode}".encode()))
     spacing = rng.uniform(0.5, 1.6, size=3)
     affine = make_affine(spacing, random_rotation(rng), rng.uniform(-20, 20, size=3))
     sc = get_scene(name, mode, affine)
