@@ -79,8 +79,8 @@ py::dict render_scene(const PyScene& self, const Camera& camera, const std::stri
         fn = [&progress](std::size_t done, std::size_t total) {
             py::gil_scoped_acquire gil;
             py::object r = progress(done, total);
-            // None (a callback that returns nothing) means "go on"; only False cancels.
-            return r.is_none() || r.cast<bool>();
+            // None (a callback that returns nothing) means "go on"; otherwise its truth value.
+            return r.is_none() || PyObject_IsTrue(r.ptr()) == 1;
         };
     }
     RenderStats st;

@@ -164,28 +164,23 @@ def test_skips_are_exact_rotated_anisotropic(name, mode):
         _check(sc, cam, f"{name}/{mode}/{vname}")
 
 
-EDGE_DEFECT = ("clip_to_objects changes zero_order hits of rays that only touch a voxel face or edge "
-               "(test_clip_exact_on_rays_touching_voxel_faces)")
-
-
 @pytest.mark.parametrize("offset", [0.0, 0.5])
 @pytest.mark.parametrize("mode", MODES)
 @pytest.mark.parametrize("name", ["border", "thin", "spheres"])
 def test_skips_are_exact_axis_aligned(name, mode, offset):
-    # zero_order rays on voxel faces: clip_to_objects is not exact there (EDGE_DEFECT, pinned by the
-    # strict xfail below); coherence is still checked against coherence off with the same clip.
-    clip_exact = not (mode == "zero_order" and offset == 0.5)
+    # offset 0.5 puts zero_order pixel rays exactly on voxel faces (a regression of the clip box
+    # once treating a ray on its upper plane as inside).
     sc = get_scene(name, mode, np.eye(4))
     for vname, cam in axis_views(sc.shape, offset):
-        _check(sc, cam, f"{name}/{mode}/{vname}", clip_exact)
+        _check(sc, cam, f"{name}/{mode}/{vname}")
 
 
-@pytest.mark.xfail(reason="defect: " + EDGE_DEFECT, strict=True)
 def test_clip_exact_on_rays_touching_voxel_faces():
     """Minimal reproducer: one object voxel, a 4 x 4 orthographic view down -z with one pixel per
     voxel, pixel centres on voxel faces. The four centre rays through the voxel's vertical edges
     and faces touch it; the cast contract lets each be reported or not, but the render contract
-    makes clip_to_objects exact: the image must not depend on it. It does (4 hits vs 1)."""
+    makes clip_to_objects exact: the image must not depend on it (it did: 4 hits vs 1, fixed in
+    setup_grid_ray)."""
     v = np.zeros((5, 5, 5), np.uint8)
     v[2, 2, 2] = 1
     sc = cdray.Scene(v, mode="zero_order")

@@ -259,6 +259,8 @@ class Scene:
         exception) is raised and no buffers are returned. The scene itself is never modified,
         so renders may run concurrently.
         """
+        if not isinstance(camera, _core.Camera):
+            raise TypeError(f"camera must be a cdray.Camera, got {type(camera).__name__}")
         if algorithm not in ALGORITHMS:
             raise ValueError(f"unknown algorithm {algorithm!r}; expected one of {ALGORITHMS}")
         if isinstance(outputs, str):

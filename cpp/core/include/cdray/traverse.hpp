@@ -108,6 +108,10 @@ inline bool setup_grid_ray(const dvec3& og, const dvec3& dg, const Cell& N, cons
         } else {
             const double P = R.o[k] + t_enter * R.r[k];
             const double f = std::floor(P);
+            // A start on the box's upper plane of an axis belongs to the cell above it, outside
+            // the box (the cell floor gives without clipping): the ray at most touches the box.
+            // This keeps the clip box exact for rays lying on voxel faces.
+            if (f > double(hi[k])) return false;
             R.start[k] = std::clamp(index_t(std::clamp(f, double(lo[k]), double(hi[k]))), lo[k], hi[k]);
             R.p[k] = std::clamp(P - double(R.start[k]), 0.0, below_one);
         }
