@@ -74,7 +74,6 @@ template <class Visitor>
 bool traverse_octree(const GridRay& R, Visitor& visit, const Pyramid& P, const Cell& N, std::uint32_t& steps) {
     Cell G = R.start;
     int face = R.face;
-    double t_enter = R.t0;
     bool first = true;
     const int K = int(P.levels.size());
     for (;;) {
@@ -93,7 +92,7 @@ bool traverse_octree(const GridRay& R, Visitor& visit, const Pyramid& P, const C
             // An occupied block: its children may still be empty, go finer.
         }
         if (level == 0) {
-            const index_t n = visit(G, t_enter, face, first);
+            const index_t n = visit(G, face, first);
             if (n < 0) return true;
             if (n == 0) return false;
         }
@@ -120,11 +119,11 @@ bool traverse_octree(const GridRay& R, Visitor& visit, const Pyramid& P, const C
             t[k] = (double(end) - R.o[k]) * R.inv[k];
         }
         const int a = t[0] <= t[1] ? (t[0] <= t[2] ? 0 : 2) : (t[1] <= t[2] ? 1 : 2);
-        t_enter = t[a];
+        const double t_next = t[a];
         for (int k = 0; k < 3; ++k) {
             if (k == a) continue;
             if (R.r[k] == 0.0) continue;
-            const double P_k = std::floor(R.o[k] + t_enter * R.r[k]);
+            const double P_k = std::floor(R.o[k] + t_next * R.r[k]);
             const index_t c = P_k < double(next[k] - 1) ? index_t(P_k) : next[k] - 1;  // stay inside the block
             G[k] = std::max(G[k], c);
         }

@@ -4,9 +4,11 @@
 // the axes along which the ray runs backwards are mirrored (g' = N - g), so all direction
 // components r are >= 0 (the paper's assumption in section 4; -0.0 counts as +0.0, so both
 // signs of zero give the same traversal). A visitor is called for each cell:
-//     index_t visit(const Cell& G, double t_enter, int face, bool first)
+//     index_t visit(const Cell& G, int face, bool first)
 // returns a negative value for "hit, stop", 0 for "stop, no hit", or n >= 1: the ray may jump
 // to the first cell outside the cube of radius n-1 centred on G (n = 1 is one voxel step).
+// The cell's entry parameter is `entry_t(R, G, face, first)`, computed by the visitor only when it
+// needs it (a surface test), never on the hot path of empty cells.
 // The visitor owns the surface test and the distance look-up (scene.cpp); the traversal only steps.
 //
 // Forward progress: every step adds n >= 1 to one coordinate and never decreases another, and
@@ -55,6 +57,12 @@ struct GridRay {
         return t;
     }
 };
+
+// Ray parameter at which the ray entered cell G: the clipped start for the first cell, else the
+// crossing of the entry face's plane.
+inline double entry_t(const GridRay& R, const Cell& G, int face, bool first) {
+    return first ? R.t0 : R.t_plane(face, G[face]);
+}
 
 // Clip a grid-space ray (origin og, direction dg, unmirrored) against the cells
 // [lo_k, hi_k] of a domain of N_k cells, intersect with [t_min, t_max], and find the first cell.
@@ -128,16 +136,17 @@ inline bool setup_grid_ray(const dvec3& og, const dvec3& dg, const Cell& N, cons
 }
 
 // Move along one axis to the entry coordinate q >= 0 (cells: floor, control variable: fract).
-// A non-finite or runaway q (only possible for pathological directions) ends the ray.
+// q = p + (a non-negative offset) is never negative, so truncation is floor. A non-finite or
+// runaway q (only possible for pathological directions) ends the ray.
 inline void advance(index_t& G, double& p, double q) {
     if (!(q < 1e15)) {
         G = std::numeric_limits<index_t>::max() / 4;
         p = 0.0;
         return;
     }
-    const double f = std::floor(q);
-    G += index_t(f);
-    p = q - f;
+    const index_t f = index_t(q);
+    G += f;
+    p = q - double(f);
 }
 
 inline bool past_limit(const Cell& G, const GridRay& R) {
@@ -151,19 +160,17 @@ template <class Visitor>
 bool traverse_fvt(const GridRay& R, Visitor& visit, std::uint32_t& steps) {
     Cell G = R.start;
     int face = R.face;
-    double t_enter = R.t0;
     bool first = true;
     for (;;) {
         if (past_limit(G, R) || index_t(steps) >= R.max_steps) return false;
         ++steps;
-        const index_t n = visit(G, t_enter, face, first);
+        const index_t n = visit(G, face, first);
         if (n < 0) return true;
         if (n == 0) return false;
         first = false;
         double t[3];
         for (int k = 0; k < 3; ++k) t[k] = R.r[k] > 0.0 ? (double(G[k]) + 1.0 - R.o[k]) * R.inv[k] : kInf;
         const int a = t[0] <= t[1] ? (t[0] <= t[2] ? 0 : 2) : (t[1] <= t[2] ? 1 : 2);
-        t_enter = t[a];
         G[a] += 1;
         face = a;
     }
@@ -245,8 +252,7 @@ bool traverse_cd(const GridRay& R, Visitor& visit, Steps& st, std::uint32_t& ste
     for (;;) {
         if (past_limit(G, R) || index_t(steps) >= R.max_steps) return false;
         ++steps;
-        const double t_enter = first ? R.t0 : R.t_plane(face, G[face]);
-        const index_t n = visit(G, t_enter, face, first);
+        const index_t n = visit(G, face, first);
         if (n < 0) return true;
         if (n == 0) return false;
         first = false;
@@ -312,8 +318,7 @@ bool traverse_cd_scaled(const GridRay& R, Visitor& visit, ScaledSteps& st, std::
     for (;;) {
         if (past_limit(G, R) || index_t(steps) >= R.max_steps) return false;
         ++steps;
-        const double t_enter = first ? R.t0 : R.t_plane(face, G[face]);
-        const index_t n = visit(G, t_enter, face, first);
+        const index_t n = visit(G, face, first);
         if (n < 0) return true;
         if (n == 0) return false;
         first = false;
@@ -330,14 +335,14 @@ bool traverse_cd_scaled(const GridRay& R, Visitor& visit, ScaledSteps& st, std::
         for (int k = 0; k < 3; ++k) {
             if (k == e || R.r[k] == 0.0) continue;
             double qk = q[k] + se;
-            double cross = qk * R.r[k];  // planes crossed, in units of the cell
+            double cross = qk * R.r[k];  // planes crossed, in units of the cell (>= 0)
             if (!(cross < 1e15)) {
                 G[k] = std::numeric_limits<index_t>::max() / 4;
                 continue;
             }
-            const double m = std::floor(cross);
-            G[k] += index_t(m);
-            qk -= m * R.inv[k];
+            const index_t m = index_t(cross);  // truncation == floor for cross >= 0
+            G[k] += m;
+            qk -= double(m) * R.inv[k];
             q[k] = qk > 0.0 ? qk : 0.0;
         }
         G[e] += n;

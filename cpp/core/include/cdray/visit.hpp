@@ -45,11 +45,12 @@ struct ZeroOrderVisitor : VisitorBase {
     ZeroOrderVisitor(const GridRay& R_, const Cell& N_, const dvec3& o, const dvec3& d, const Grid& g_)
         : VisitorBase{R_, N_, o, d, {}}, g(g_) {}
 
-    index_t operator()(const Cell& G, double t_enter, int face, bool first) {
+    index_t operator()(const Cell& G, int face, bool first) {
         const Cell v{real(0, G[0]), real(1, G[1]), real(2, G[2])};
         const index_t off = g.dims.offset(v[0], v[1], v[2]);
         const index_t d = g.distance(off);
         if (d > 0) return d;
+        const double t_enter = entry_t(R, G, face, first);
         if (t_enter > R.t1) return 0;
         hit.t = t_enter;
         hit.label = g.label(off);
@@ -142,13 +143,14 @@ struct TrilinearVisitor : VisitorBase {
         }
     }
 
-    index_t operator()(const Cell& G, double t_enter, int face, bool first) {
+    index_t operator()(const Cell& G, int face, bool first) {
         const Cell v{real(0, G[0]) - 1, real(1, G[1]) - 1, real(2, G[2]) - 1};
         const Dims& D = g.dims;
         const index_t d = g.distance(D.offset(std::clamp<index_t>(v[0], 0, D.nx - 1),
                                               std::clamp<index_t>(v[1], 0, D.ny - 1),
                                               std::clamp<index_t>(v[2], 0, D.nz - 1)));
         if (d >= 2) return d - 1;
+        const double t_enter = entry_t(R, G, face, first);
         if (t_enter > R.t1) return 0;
         CellFields<Grid> cf;
         fields(v, cf);
@@ -198,7 +200,7 @@ struct WitnessVisitor : VisitorBase {
     WitnessVisitor(const GridRay& R_, const Cell& N_, const Grid& g_, Mode mode_, index_t r_)
         : VisitorBase{R_, N_, dvec3(0.0), dvec3(0.0), {}}, g(g_), mode(mode_), r(r_) {}
 
-    index_t operator()(const Cell& G, double, int, bool) {
+    index_t operator()(const Cell& G, int, bool) {
         const Dims& D = g.dims;
         const index_t cell_shift = mode == Mode::ZeroOrder ? 0 : 1;
         bool in_domain = true;
