@@ -1,43 +1,19 @@
-"""Blender camera -> keyword arguments of cdray.Camera.
+"""The add-on's Blender camera conversion (``addon/core/camera.py``), for the camera tests.
 
-A stand-in for the add-on's conversion (which will own it later): a pure function of the bpy
-objects it is given, importing nothing from bpy itself. Pass evaluated objects
-(`obj.evaluated_get(depsgraph)`) to honour animation and drivers.
+``addon/core`` needs no Blender; it is imported here as ``cdray_addon.core`` without running the
+add-on's ``__init__`` (which registers Blender classes).
 """
 
-import numpy as np
+import sys
+import types
+from pathlib import Path
 
+_ADDON = Path(__file__).resolve().parents[2] / "addon"
+if "cdray_addon" not in sys.modules:
+    _pkg = types.ModuleType("cdray_addon")
+    _pkg.__path__ = [str(_ADDON)]
+    sys.modules["cdray_addon"] = _pkg
 
-def render_size(render):
-    """The final pixel resolution of `scene.render`, as Blender computes it (BKE_render_resolution:
-    integer division, so 101 px at 33 % gives 33 px). Border/crop is not taken into account."""
-    pct = render.resolution_percentage
-    return render.resolution_x * pct // 100, render.resolution_y * pct // 100
+from cdray_addon.core.camera import camera_params_from_blender, render_size  # noqa: E402
 
-
-def camera_params_from_blender(scene, cam_obj):
-    """kwargs for cdray.Camera(**kwargs) reproducing `cam_obj` (an Object whose data is a Camera)
-    rendered with `scene`'s render settings."""
-    cam = cam_obj.data
-    if cam.type not in ("PERSP", "ORTHO"):
-        raise ValueError(f"camera {cam_obj.name!r} is of type {cam.type!r}; "
-                         "only 'PERSP' and 'ORTHO' cameras are supported")
-    render = scene.render
-    width, height = render_size(render)
-    return dict(
-        matrix_world=np.array(cam_obj.matrix_world, dtype=np.float64),
-        type=cam.type,
-        lens=cam.lens,
-        sensor_width=cam.sensor_width,
-        sensor_height=cam.sensor_height,
-        sensor_fit=cam.sensor_fit,
-        shift_x=cam.shift_x,
-        shift_y=cam.shift_y,
-        ortho_scale=cam.ortho_scale,
-        clip_start=cam.clip_start,
-        clip_end=cam.clip_end,
-        width=width,
-        height=height,
-        pixel_aspect_x=render.pixel_aspect_x,
-        pixel_aspect_y=render.pixel_aspect_y,
-    )
+__all__ = ["camera_params_from_blender", "render_size"]

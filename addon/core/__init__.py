@@ -1,0 +1,19 @@
+"""The add-on's logic that needs no Blender: importable and testable with plain Python.
+
+Nothing in this package imports ``bpy``; the modules one level up (properties, operators,
+panels, ...) are the only ones that do. Submodules:
+
+- ``paths``: source paths as stored in a .blend (``//``-relative or absolute), resolving and remapping.
+- ``stamp``: what identifies a source on disk (size, mtime, content hash) and its status check.
+- ``cache``: the process-wide volume cache (``CACHE``), keyed by path + kind and checked by signature.
+- ``placement``: the volume object's matrix and bounding box (local space = index space).
+- ``labels``: the label table rows (id, name, voxel count, colour, visibility) and merging on reload.
+- ``importing``: reading a file for import (``read_for_import``) with every check done before
+  Blender data is touched.
+- ``camera``: a Blender camera object -> ``cdray.Camera`` keyword arguments (duck-typed, no bpy).
+
+Space convention: the volume object's local space *is* the index space of the array (sample
+``(i, j, k)`` sits at local ``(i, j, k)``), so a sample's world position is
+``object.matrix_world @ (i, j, k, 1)`` and ``cdray.Scene(data, affine=matrix_world)`` places the
+surfaces exactly where the object is drawn, whatever the artist does to the object.
+"""

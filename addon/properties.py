@@ -1,0 +1,88 @@
+"""Settings stored in the .blend: ``Object.cdray`` (a ``CDRAY_PG_volume``) on every object.
+
+An object is a cdray volume when ``obj.cdray.is_volume``; its local space is the volume's index
+space (see ``core.placement``). The samples are not stored in the .blend: ``filepath`` names the
+source and the data is read again on demand (``volumes.load_volume``).
+"""
+
+import bpy
+from bpy.props import (BoolProperty, CollectionProperty, EnumProperty, FloatProperty,
+                       FloatVectorProperty, IntProperty, IntVectorProperty, PointerProperty,
+                       StringProperty)
+
+
+
+def _blend_relative_path_options() -> set:
+    """``{'PATH_SUPPORTS_BLEND_RELATIVE'}`` where Blender knows that option (newer versions warn when
+    a "//" path is written to a path property without it), else an empty set. Feature detection
+    with a throwaway class: the option is only checked when a class is registered."""
+    option = "PATH_SUPPORTS_BLEND_RELATIVE"
+
+    class CDRAY_PG_path_probe(bpy.types.PropertyGroup):
+        path: StringProperty(subtype="FILE_PATH", options={option})
+
+    try:
+        bpy.utils.register_class(CDRAY_PG_path_probe)
+    except (TypeError, ValueError):
+        return set()
+    bpy.utils.unregister_class(CDRAY_PG_path_probe)
+    return {option}
+
+
+KIND_ITEMS = (
+    ("LABELS", "Labels", "Integer label ids: every nonzero id is an object"),
+    ("GRAY", "Gray Level", "Intensities: the object is where the samples reach the threshold"),
+)
+
+
+class CDRAY_PG_label(bpy.types.PropertyGroup):
+    """One row of a volume's label table (``name`` is the PropertyGroup's own name)."""
+
+    label_id: IntProperty(name="ID", description="Label value in the volume", min=0)
+    count: IntProperty(name="Voxels", description="Number of voxels with this label "
+                       "(2147483647 stands for that many or more)", min=0)
+    color: FloatVectorProperty(name="Color", description="Colour of the label", subtype="COLOR_GAMMA",
+                               size=3, min=0.0, max=1.0, default=(0.8, 0.8, 0.8))
+    visible: BoolProperty(name="Visible", description="Show this label's surface", default=True)
+
+
+class CDRAY_PG_volume(bpy.types.PropertyGroup):
+    is_volume: BoolProperty(name="cdray Volume", default=False,
+                            description="This object stands for a volume imported by cdray")
+    filepath: StringProperty(name="Source", subtype="FILE_PATH", options=_blend_relative_path_options(),
+                             description="Volume file or folder of TIFF slices the data is read from "
+                                         "('//' = relative to the .blend file)")
+    kind: EnumProperty(name="Kind", items=KIND_ITEMS, default="LABELS",
+                       description="How the samples are read")
+    file_format: StringProperty(name="Format", description="Format the source was read as")
+    shape: IntVectorProperty(name="Shape", size=3, min=0, description="Samples along x, y, z")
+    dtype: StringProperty(name="Data Type", description="NumPy dtype of the samples")
+    unit_scale: FloatProperty(name="Import Scale", default=0.001, min=0.0, precision=6,
+                              description="Blender units per file unit used at import")
+    affine: StringProperty(name="File Affine", options={"HIDDEN"},
+                           description="Index -> world matrix of the file (JSON, 4x4, float64)")
+    stamp: StringProperty(name="Stamp", options={"HIDDEN"},
+                          description="Size, modification time and content hash of the source at import (JSON)")
+    threshold: FloatProperty(name="Threshold", description="Gray level at which the surface lies "
+                             "(the object is where samples >= threshold)", default=0.0)
+    otsu: FloatProperty(name="Otsu Threshold", description="Otsu's threshold of the samples")
+    value_min: FloatProperty(name="Minimum", description="Smallest sample")
+    value_max: FloatProperty(name="Maximum", description="Largest sample")
+    labels: CollectionProperty(type=CDRAY_PG_label, name="Labels")
+    active_label: IntProperty(name="Active Label", default=0, min=0)
+
+
+classes = (CDRAY_PG_label, CDRAY_PG_volume)
+
+
+def register():
+    for cls in classes:
+        bpy.utils.register_class(cls)
+    bpy.types.Object.cdray = PointerProperty(type=CDRAY_PG_volume, name="cdray",
+                                             description="cdray volume settings")
+
+
+def unregister():
+    del bpy.types.Object.cdray
+    for cls in reversed(classes):
+        bpy.utils.unregister_class(cls)
