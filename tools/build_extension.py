@@ -65,9 +65,10 @@ READERS = ["pynrrd", "nibabel", "tifffile"]
 #: Blender's; the others are what the `bpy` module on PyPI declares for the same reason.
 BLENDER_PROVIDES = {"numpy", "requests", "certifi", "charset-normalizer", "idna", "urllib3",
                     "zstandard", "cython"}
-#: The oldest NumPy each Python's Blenders ship: dependencies are resolved against it.
-#: Blender 4.2-4.5 (Python 3.11) bundle NumPy 1.24-1.26 (bpy 5.0 asks for >= 1.26); Blender 5.1+
-#: (Python 3.13) bundle NumPy 2 (bpy 5.3 asks for >= 2.2).
+#: The oldest NumPy each Python's Blenders may ship: dependencies are resolved against it, so no
+#: bundled package asks for a newer one. Blender follows the VFX Reference Platform: 4.2-5.0
+#: (Python 3.11) ship NumPy 1.x, 1.24 at the oldest (bpy 5.0 on PyPI asks for >= 1.26, < 2);
+#: 5.1+ (Python 3.13) ship NumPy 2 (bpy 5.3 asks for >= 2.2). Tested: 1.26 and 2.x.
 BLENDER_NUMPY = {"3.11": "1.24.3", "3.13": "2.2.0"}
 DEFAULT_PYTHONS = ["3.11", "3.13"]
 

@@ -20,7 +20,7 @@ import pytest
 
 from addon_helpers import gray_phantom, label_phantom, oblique_affine, write_metaimage, write_nifti, write_nrrd, \
     write_tiff
-from conftest import ROOT
+from addon_env import ROOT
 
 sys.path.insert(0, str(ROOT / "tools"))
 import build_extension  # noqa: E402

@@ -219,3 +219,15 @@ def test_one_bad_file_among_several_imports_none(bpy, scene, addon, bad, label_f
     with pytest.raises(RuntimeError, match="flat.npy"):
         bpy.ops.cdray.import_volume(directory=str(folder), files=[{"name": "good.nii"}, {"name": "flat.npy"}])
     assert counts(bpy) == before
+
+
+def test_failure_while_creating_the_object_leaves_nothing(bpy, scene, addon, label_files, monkeypatch):
+    def broken(*args, **kw):
+        raise RuntimeError("simulated failure after the mesh and object exist")
+
+    monkeypatch.setattr(addon.volumes, "_write_volume_info", broken)
+    before = counts(bpy)
+    with pytest.raises(RuntimeError, match="simulated failure"):
+        bpy.ops.cdray.import_volume(filepath=str(label_files["npy"][0]))
+    assert counts(bpy) == before
+    assert len(addon.core.cache.CACHE) == 0

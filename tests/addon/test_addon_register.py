@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import pytest
 
-from conftest import ADDON_MODULE, disable_dev_addon, enable_dev_addon
+from addon_env import ADDON_MODULE, disable_dev_addon, enable_dev_addon
 
 pytestmark = pytest.mark.bpy
 

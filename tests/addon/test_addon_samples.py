@@ -8,7 +8,7 @@ import importlib.util
 import numpy as np
 import pytest
 
-from conftest import ROOT
+from addon_env import ROOT
 
 SAMPLES = ROOT / "blend_samples"
 spec = importlib.util.spec_from_file_location("cdray_build_samples", SAMPLES / "build_samples.py")
