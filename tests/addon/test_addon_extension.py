@@ -80,6 +80,7 @@ def extension_zip(tmp_path_factory):
 
 
 @pytest.mark.slow
+@pytest.mark.bpy
 def test_zip_layout_and_blender_validates_it(bpy, extension_zip):
     with zipfile.ZipFile(extension_zip) as z:
         names = z.namelist()
@@ -167,6 +168,7 @@ print("RESULT " + json.dumps(out))
 
 
 @pytest.mark.slow
+@pytest.mark.bpy
 def test_install_enable_disable_enable(bpy, extension_zip, tmp_path):
     folder = tmp_path / "files"
     folder.mkdir()
