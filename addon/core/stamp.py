@@ -122,20 +122,23 @@ class SourceStamp:
 
 
 #: Status codes of ``check``.
-OK, MISSING, MODIFIED, UNKNOWN = "OK", "MISSING", "MODIFIED", "UNKNOWN"
+OK, TOUCHED, MISSING, MODIFIED, UNKNOWN = "OK", "TOUCHED", "MISSING", "MODIFIED", "UNKNOWN"
 
 
 @dataclass(frozen=True)
 class SourceStatus:
-    """``code``: OK (files as imported), MISSING, MODIFIED (size or mtime differ: the contents may
-    have changed; reading it again tells) or UNKNOWN (no stamp recorded); ``message`` says it in words."""
+    """``code``: OK (files as imported), TOUCHED (same files and sizes, only the modification time
+    differs, as after a git checkout or a copy: counted as ok, and the contents are checked against
+    the recorded data hash when the volume is read), MISSING, MODIFIED (files or sizes differ: the
+    contents have changed; reading it again tells how) or UNKNOWN (no stamp recorded); ``message``
+    says it in words."""
 
     code: str
     message: str
 
     @property
     def ok(self) -> bool:
-        return self.code == OK
+        return self.code in (OK, TOUCHED)
 
 
 def check(path: str, stamp: SourceStamp | None) -> SourceStatus:
@@ -149,6 +152,9 @@ def check(path: str, stamp: SourceStamp | None) -> SourceStatus:
         return SourceStatus(UNKNOWN, f"no record of the imported file to compare with: {path}")
     if sig == stamp.signature:
         return SourceStatus(OK, f"source unchanged: {path}")
+    if sig.files == stamp.files and sig.size == stamp.size:
+        return SourceStatus(TOUCHED, f"source touched since import (same size, new modification time; "
+                                     f"its data is verified when read): {path}")
     changes = []
     if sig.files != stamp.files:
         changes.append(f"{stamp.files} -> {sig.files} files")

@@ -93,7 +93,8 @@ def test_check_reports_ok_modified_missing(core, tmp_path):
     os.utime(raw, ns=(sig.mtime_ns + 10**9, sig.mtime_ns + 10**9))
     raw.write_bytes(b"\0" * 100)
     os.utime(raw, ns=(sig.mtime_ns + 10**9, sig.mtime_ns + 10**9))
-    assert "modification time" in stamp.check(str(header), rec).message
+    status = stamp.check(str(header), rec)  # same size, new mtime (a checkout): ok, verified on read
+    assert status.code == stamp.TOUCHED and status.ok and "modification time" in status.message
     header.unlink()
     raw.unlink()
     status = stamp.check(str(header), rec)

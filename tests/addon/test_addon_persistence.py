@@ -133,11 +133,11 @@ def test_touched_source_is_accepted_silently(bpy, scene, addon, project):
     old = addon.core.stamp.SourceStamp.from_json(obj.cdray.stamp)
     later = old.mtime_ns + 7 * 10**9
     os.utime(path, ns=(later, later))
-    assert addon.volumes.source_status(obj).code == "MODIFIED"
+    assert addon.volumes.source_status(obj).code == "TOUCHED"  # ok: the data hash is checked on read
     np.testing.assert_array_equal(addon.volumes.load_volume(obj).data, label_phantom())
     new = addon.core.stamp.SourceStamp.from_json(obj.cdray.stamp)
     assert new.mtime_ns == later and new.data_hash == old.data_hash
-    assert addon.volumes.source_status(obj).ok
+    assert addon.volumes.source_status(obj).code == "OK"
 
 
 def test_changed_source_needs_a_reload(bpy, scene, addon, project):
