@@ -2,10 +2,12 @@
 
 Registers the add-on's modules in order and unregisters them in reverse; each module owns a
 ``classes`` tuple and its own ``register``/``unregister``. The logic that needs no Blender lives
-in ``core`` (importable without bpy).
+in ``core`` (importable without bpy). ``cast`` and ``output`` cast from a camera into images and
+point clouds; ``api`` is the scripting API (``bl_ext.<repository>.cdray.api``); ``cli`` the
+command line (``python -m addon.cli`` from the repository root).
 """
 
-from . import handlers, import_menu, operators, panels, properties
+from . import api, handlers, import_menu, operators, panels, properties  # noqa: F401 (api: for scripts)
 
 _modules = (properties, operators, panels, import_menu, handlers)
 

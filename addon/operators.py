@@ -6,8 +6,8 @@ import bpy
 from bpy.props import BoolProperty, CollectionProperty, EnumProperty, FloatProperty, StringProperty
 from bpy_extras.io_utils import ImportHelper
 
-from . import volumes
-from .core import importing, placement, source
+from . import cast, output, volumes
+from .core import importing, job, placement, source
 
 _READ_ERRORS = (ValueError, OSError, MemoryError)  # cdray.io.VolumeError and SourceError are ValueErrors
 
@@ -173,8 +173,92 @@ class CDRAY_OT_label_visibility(bpy.types.Operator):
         return {"FINISHED"}
 
 
+def _log_line(line: str) -> None:
+    print(f"[cdray] {line}", flush=True)
+
+
+class CDRAY_OT_cast_camera(bpy.types.Operator):
+    """Cast rays from the active camera into the cdray volumes: float images (shaded, depth,
+    normal, label) and/or a point cloud, updated in place on every run. Runs in the background
+    with progress in the status bar; Esc cancels"""
+
+    bl_idname = "cdray.cast_camera"
+    bl_label = "Cast from Camera"
+    bl_options = {"REGISTER", "UNDO"}
+
+    @classmethod
+    def poll(cls, context):
+        problem = cast.poll_problem(context)
+        if problem:
+            cls.poll_message_set(problem)
+            return False
+        return True
+
+    def _request(self, context):
+        try:
+            return cast.make_request(context.scene, view_layer=context.view_layer)
+        except cast.CastError as exc:
+            self.report({"ERROR"}, str(exc))
+            return None
+
+    def _finished(self, context, request, result, outs):
+        self.report({"INFO"}, cast.summary(request, result, outs))
+        if "shaded" in outs.images:
+            output.show_in_image_editors(context, outs.images["shaded"])
+        return {"FINISHED"}
+
+    def execute(self, context):
+        request = self._request(context)
+        if request is None:
+            return {"CANCELLED"}
+        try:
+            result, outs = cast.run(request, log=_log_line if bpy.app.background else None)
+        except job.JobCancelled:
+            self.report({"WARNING"}, "cdray: cast cancelled")
+            return {"CANCELLED"}
+        except _READ_ERRORS + (RuntimeError,) as exc:
+            self.report({"ERROR"}, str(exc))
+            return {"CANCELLED"}
+        return self._finished(context, request, result, outs)
+
+    def invoke(self, context, event):
+        if not cast.use_modal(context):
+            return self.execute(context)
+        request = self._request(context)
+        if request is None:
+            return {"CANCELLED"}
+        self._cast = cast.ModalCast(request)
+        self._cast.start(context)
+        context.window_manager.modal_handler_add(self)
+        return {"RUNNING_MODAL"}
+
+    def modal(self, context, event):
+        runner = self._cast
+        if event.type == "ESC" and event.value == "PRESS":
+            runner.cancel(context)
+            self.report({"WARNING"}, "cdray: cast cancelled")
+            return {"CANCELLED"}
+        if event.type == "TIMER":
+            state = runner.update(context)
+            if state == "FINISHED":
+                return self._finished(context, runner.request, runner.result, runner.outputs)
+            if state == "FAILED":
+                if runner.error == "cancelled":
+                    self.report({"WARNING"}, "cdray: cast cancelled")
+                else:
+                    self.report({"ERROR"}, runner.error)
+                return {"CANCELLED"}
+        return {"PASS_THROUGH"}
+
+    def cancel(self, context):
+        # Blender ends the operator (window closed, file loaded): stop the worker, write nothing.
+        runner = getattr(self, "_cast", None)
+        if runner is not None:
+            runner.cancel(context)
+
+
 classes = (CDRAY_OT_import_volume, CDRAY_OT_reload_volume, CDRAY_OT_threshold_otsu,
-           CDRAY_OT_label_visibility)
+           CDRAY_OT_label_visibility, CDRAY_OT_cast_camera)
 
 
 def register():

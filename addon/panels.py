@@ -1,8 +1,9 @@
-"""The 3D View sidebar tab "cdray": the active volume's source, grid, threshold and label list."""
+"""The 3D View sidebar tab "cdray": the active volume's source, grid, threshold and label list,
+and the cast from the active camera."""
 
 import bpy
 
-from . import volumes
+from . import cast, output, volumes
 from .core import placement, stamp
 
 _STATUS_ICON = {stamp.OK: "CHECKMARK", stamp.MISSING: "ERROR", stamp.MODIFIED: "ERROR",
@@ -110,6 +111,56 @@ class CDRAY_PT_labels(bpy.types.Panel):
         col.operator("cdray.label_visibility", text="", icon="SOLO_ON").action = "ISOLATE"
 
 
+class CDRAY_PT_cast(bpy.types.Panel):
+    """Cast from the active camera: surface, algorithm, samples, outputs, which volumes."""
+
+    bl_idname = "CDRAY_PT_cast"
+    bl_label = "Cast from Camera"
+    bl_space_type = "VIEW_3D"
+    bl_region_type = "UI"
+    bl_category = "cdray"
+
+    def draw(self, context):
+        layout = self.layout
+        scene = context.scene
+        s = cast.settings(scene)
+        layout.use_property_split = True
+        layout.use_property_decorate = False
+        cam = scene.camera
+        col = layout.column(align=True)
+        problem = cast.camera_problem(scene)
+        if problem:
+            col.label(text="No usable camera", icon="ERROR")
+        else:
+            w, h = cast.camera_conv.render_size(scene.render)
+            col.label(text=f"{cam.name}: {cam.data.type.lower()}, {w} x {h} px", icon="CAMERA_DATA")
+        layout.prop(s, "target")
+        layout.prop(s, "mode")
+        layout.prop(s, "algorithm")
+        layout.prop(s, "samples")
+        layout.prop(s, "output")
+        targets = cast.target_volumes(scene, s.target, context.view_layer)
+        gray = [ob for ob in targets if ob.cdray.kind == "GRAY"]
+        if gray:
+            layout.prop(s, "use_threshold")
+            if s.use_threshold:
+                layout.prop(s, "threshold")
+            else:
+                for ob in gray:
+                    layout.prop(ob.cdray, "threshold", text=f"{ob.name} Threshold")
+        problem = cast.poll_problem(context)
+        if problem:
+            for line in _wrap(problem, 40):
+                layout.label(text=line)
+        row = layout.row()
+        row.scale_y = 1.4
+        row.operator("cdray.cast_camera", icon="RENDER_STILL")
+        if cam is not None and output.find_points(cam) is not None:
+            layout.label(text=f"Points: {output.find_points(cam).name}", icon="POINTCLOUD_DATA")
+        if cam is not None and output.find_image(cam, "shaded") is not None:
+            layout.label(text=f"Images: {output.image_name(cam.name, '*')}", icon="IMAGE_DATA")
+
+
 def _wrap(text: str, width: int) -> list:
     words, lines, line = text.split(), [], ""
     for w in words:
@@ -121,7 +172,7 @@ def _wrap(text: str, width: int) -> list:
     return lines + ([line] if line else [])
 
 
-classes = (CDRAY_UL_labels, CDRAY_PT_volume, CDRAY_PT_labels)
+classes = (CDRAY_UL_labels, CDRAY_PT_volume, CDRAY_PT_labels, CDRAY_PT_cast)
 
 
 def register():

@@ -1,4 +1,5 @@
-"""Settings stored in the .blend: ``Object.cdray`` (a ``CDRAY_PG_volume``) on every object.
+"""Settings stored in the .blend: ``Object.cdray`` (a ``CDRAY_PG_volume``) on every object, and
+``Scene.cdray_cast`` (a ``CDRAY_PG_cast``): how *Cast from Camera* renders the scene's volumes.
 
 An object is a cdray volume when ``obj.cdray.is_volume``; its local space is the volume's index
 space (see ``core.placement``). The samples are not stored in the .blend: ``filepath`` names the
@@ -72,7 +73,56 @@ class CDRAY_PG_volume(bpy.types.PropertyGroup):
     active_label: IntProperty(name="Active Label", default=0, min=0)
 
 
-classes = (CDRAY_PG_label, CDRAY_PG_volume)
+#: Surface modes (paper sections 3.1-3.3); the identifier in lower case is cdray's mode name.
+MODE_ITEMS = (
+    ("ZERO_ORDER", "Zero Order", "Voxels as cubes: the surface is the entry face of the first object voxel"),
+    ("TRILINEAR_CENTER", "Trilinear (Center)", "Smooth surface of the samples interpolated inside each "
+                                               "voxel cube (vertex values averaged from the samples)"),
+    ("TRILINEAR_VERTEX", "Trilinear (Vertex)", "Smooth surface of the samples interpolated in the cells "
+                                               "between samples"),
+)
+ALGORITHM_ITEMS = (
+    ("CD", "CD", "Chessboard-distance traversal (CD1): skips empty space in macro steps"),
+    ("CD_TABULATED", "CD Tabulated", "Chessboard-distance traversal with tabulated steps (CD2)"),
+    ("CD_SCALED", "CD Scaled", "Chessboard-distance traversal with scaled steps (CD3)"),
+    ("FVT", "Voxel by Voxel", "One voxel per step (the DDA baseline)"),
+    ("OCTREE", "Octree", "Occupancy pyramid with a hierarchical DDA (baseline)"),
+)
+OUTPUT_ITEMS = (
+    ("IMAGE", "Image", "Float images: shaded, depth, normal and label"),
+    ("POINTS", "Point Cloud", "A point cloud of the surface points, with normal, label and colour"),
+    ("BOTH", "Both", "Images and a point cloud"),
+)
+TARGET_ITEMS = (
+    ("VISIBLE", "Visible Volumes", "Every cdray volume visible in the view layer"),
+    ("SELECTED", "Selected Volumes", "The selected cdray volumes"),
+    ("ACTIVE", "Active Volume", "The active object (a cdray volume)"),
+)
+
+
+class CDRAY_PG_cast(bpy.types.PropertyGroup):
+    """How *Cast from Camera* renders; resolution, pixel aspect and clipping come from the scene
+    and its active camera."""
+
+    mode: EnumProperty(name="Surface", items=MODE_ITEMS, default="TRILINEAR_CENTER",
+                       description="How the surface is reconstructed from the voxels")
+    algorithm: EnumProperty(name="Algorithm", items=ALGORITHM_ITEMS, default="CD",
+                            description="Voxel traversal algorithm (every one finds the same surface)")
+    samples: IntProperty(name="Samples", default=1, min=1, max=16, soft_max=8,
+                         description="Anti-aliasing of the shaded image: n x n stratified rays per pixel "
+                                     "(depth, normal, label and the points come from the pixel centre)")
+    output: EnumProperty(name="Output", items=OUTPUT_ITEMS, default="BOTH",
+                         description="What a cast makes (running again updates it)")
+    target: EnumProperty(name="Volumes", items=TARGET_ITEMS, default="VISIBLE",
+                         description="Which volumes to cast")
+    use_threshold: BoolProperty(name="Override Threshold", default=False,
+                                description="Cast gray-level volumes at this threshold instead of each "
+                                            "volume's own")
+    threshold: FloatProperty(name="Threshold", default=0.0,
+                             description="Gray level at which the surface lies (with Override Threshold)")
+
+
+classes = (CDRAY_PG_label, CDRAY_PG_volume, CDRAY_PG_cast)
 
 
 def register():
@@ -80,9 +130,12 @@ def register():
         bpy.utils.register_class(cls)
     bpy.types.Object.cdray = PointerProperty(type=CDRAY_PG_volume, name="cdray",
                                              description="cdray volume settings")
+    bpy.types.Scene.cdray_cast = PointerProperty(type=CDRAY_PG_cast, name="cdray Cast",
+                                                 description="How cdray casts from the active camera")
 
 
 def unregister():
+    del bpy.types.Scene.cdray_cast
     del bpy.types.Object.cdray
     for cls in reversed(classes):
         bpy.utils.unregister_class(cls)

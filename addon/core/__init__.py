@@ -11,6 +11,10 @@ panels, ...) are the only ones that do. Submodules:
 - ``importing``: reading a file for import (``read_for_import``) with every check done before
   Blender data is touched.
 - ``camera``: a Blender camera object -> ``cdray.Camera`` keyword arguments (duck-typed, no bpy).
+- ``buffers``: render buffers -> image pixels, point-cloud arrays (radius from the pixel
+  footprint), sRGB <-> linear colours, several volumes merged by depth.
+- ``job``: one cast as a job (read, prepare with a cache of prepared scenes, render) that runs in
+  the calling thread or a worker, with progress and cancellation.
 
 Space convention: the volume object's local space *is* the index space of the array (sample
 ``(i, j, k)`` sits at local ``(i, j, k)``), so a sample's world position is

@@ -132,7 +132,7 @@ import bpy
 zip_path, files = sys.argv[-2], json.loads(sys.argv[-1])
 MOD = "bl_ext.user_default.cdray"
 NAMES = ("CDRAY_OT_import_volume", "CDRAY_OT_reload_volume", "CDRAY_PT_volume", "CDRAY_PT_labels",
-         "CDRAY_UL_labels", "CDRAY_FH_volume")
+         "CDRAY_UL_labels", "CDRAY_FH_volume", "CDRAY_OT_cast_camera", "CDRAY_PT_cast")
 
 def footprint():
     pgs = sorted(c.__name__ for c in bpy.types.PropertyGroup.__subclasses__()
@@ -163,6 +163,16 @@ for path in files:
         "result": sorted(res), "shape": list(ob.cdray.shape), "kind": ob.cdray.kind,
         "labels": [[it.label_id, it.count] for it in ob.cdray.labels],
         "matrix": [list(r) for r in ob.matrix_world]}
+# cast from a camera through the installed extension's scripting API (cdray from its wheel)
+import bl_ext.user_default.cdray.api as api
+cam = bpy.data.objects.new("cam", bpy.data.cameras.new("cam"))
+bpy.context.scene.collection.objects.link(cam)
+bpy.context.scene.camera = cam
+cam.location = (0.0, 0.0, 0.3)
+bpy.context.scene.render.resolution_x, bpy.context.scene.render.resolution_y = 48, 32
+res = api.cast_camera(volume=ob)
+out["cast"] = {"api": api.__file__, "hits": int((res.render.label != 0).sum()),
+               "points": len(res.points.data.points), "images": len(res.images)}
 print("RESULT " + json.dumps(out))
 '''
 
@@ -196,7 +206,7 @@ def test_install_enable_disable_enable(bpy, extension_zip, tmp_path):
 
     on, off = out["footprints"][0], out["footprints"][1]
     assert on["enabled"] and on["object_property"] and on["menu"] == 1 and on["handlers"] == 2
-    assert len(on["classes"]) == 6 and on["groups"] == ["CDRAY_PG_label", "CDRAY_PG_volume"]
+    assert len(on["classes"]) == 8 and on["groups"] == ["CDRAY_PG_cast", "CDRAY_PG_label", "CDRAY_PG_volume"]
     assert off == {"classes": [], "groups": [], "object_property": False, "menu": 0, "handlers": 0,
                    "enabled": False}
     assert out["footprints"] == [on, off, on, off, on]
@@ -209,3 +219,5 @@ def test_install_enable_disable_enable(bpy, extension_zip, tmp_path):
         assert got["result"] == ["FINISHED"] and got["shape"] == list(data.shape) and got["labels"] == labels
         np.testing.assert_allclose(np.array(got["matrix"]), want, atol=1e-6)
     assert out["imports"]["d.tif"]["kind"] == "GRAY"
+    assert Path(out["cast"]["api"]).is_relative_to(resources / "extensions" / "user_default")
+    assert out["cast"]["images"] == 4 and out["cast"]["points"] == out["cast"]["hits"] > 0

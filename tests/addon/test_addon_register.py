@@ -11,7 +11,7 @@ pytestmark = pytest.mark.bpy
 
 CLASS_NAMES = ("CDRAY_PG_label", "CDRAY_PG_volume", "CDRAY_OT_import_volume", "CDRAY_OT_reload_volume",
                "CDRAY_OT_threshold_otsu", "CDRAY_OT_label_visibility", "CDRAY_UL_labels", "CDRAY_PT_volume",
-               "CDRAY_PT_labels", "CDRAY_FH_volume")
+               "CDRAY_PT_labels", "CDRAY_FH_volume", "CDRAY_PG_cast", "CDRAY_OT_cast_camera", "CDRAY_PT_cast")
 
 
 def registered(bpy, name: str) -> bool:
@@ -31,6 +31,7 @@ def footprint(bpy):
         "classes": sorted(n for n in CLASS_NAMES if registered(bpy, n)),
         "object_property": hasattr(bpy.types.Object, "cdray"),
         "scene_property": hasattr(bpy.types.Scene, "cdray"),
+        "cast_property": hasattr(bpy.types.Scene, "cdray_cast"),
         "menu_entries": sum(1 for f in draw_funcs if getattr(f, "__name__", "") == "menu_import"),
         "handlers": handlers,
         "operator": "import_volume" in dir(bpy.ops.cdray),
@@ -40,7 +41,7 @@ def footprint(bpy):
 
 def test_enable_disable_enable(bpy, addon):
     on = footprint(bpy)
-    assert on["enabled"] and on["object_property"] and on["operator"]
+    assert on["enabled"] and on["object_property"] and on["operator"] and on["cast_property"]
     assert on["classes"] == sorted(CLASS_NAMES)
     assert on["menu_entries"] == 1
     assert on["handlers"]["save_pre"] == 1 and on["handlers"]["save_post"] == 1
@@ -48,7 +49,8 @@ def test_enable_disable_enable(bpy, addon):
 
     disable_dev_addon(bpy)
     off = footprint(bpy)
-    assert off == {"classes": [], "object_property": False, "scene_property": False, "menu_entries": 0,
+    assert off == {"classes": [], "object_property": False, "scene_property": False, "cast_property": False,
+                   "menu_entries": 0,
                    "handlers": {k: 0 for k in on["handlers"]}, "operator": False, "enabled": False}
 
     for _ in range(2):  # enable twice in a row after disabling: still one of everything

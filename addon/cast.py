@@ -1,0 +1,346 @@
+"""Casting from a camera inside Blender: one code path for the operator (modal or not), the
+scripting API and the command line.
+
+    request = cast.make_request(scene, camera=None, volume=None, **overrides)  # main thread: reads bpy
+    job = request.job(log=print)      # core.job.CastJob, no bpy: run() here, or start() a worker
+    job.run()
+    outputs = cast.write_outputs(request, job.result)   # main thread: images, point cloud
+
+``cast.run(request)`` does the last three (operator's execute, ``api.cast_camera``);
+``ModalCast`` the same with a worker thread and a timer (the operator's invoke/modal).
+
+``make_request`` checks everything a cast needs before any work starts and raises ``CastError``
+(a ``ValueError``) with a message meant for ``Operator.report``: no camera, a panoramic camera,
+no volume, a missing source, nothing visible.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import bpy
+import numpy as np
+
+from . import output, volumes
+from .core import buffers, camera as camera_conv, job as _job, labels as _labels, stamp
+
+OUTPUT_SETS = {"IMAGE": ("image",), "POINTS": ("points",), "BOTH": ("image", "points")}
+
+
+class CastError(ValueError):
+    """A cast cannot start (the message says why and what to do)."""
+
+
+def settings(scene):
+    """The scene's cast settings (``Scene.cdray_cast``)."""
+    return scene.cdray_cast
+
+
+def camera_problem(scene, cam_obj=None) -> str | None:
+    """Why ``cam_obj`` (default: the scene's active camera) cannot be cast from, or None."""
+    cam_obj = scene.camera if cam_obj is None else cam_obj
+    if cam_obj is None:
+        return "The scene has no active camera: add a camera and make it active (Scene properties > Camera)"
+    if cam_obj.type != "CAMERA":
+        return f"{cam_obj.name!r} is not a camera object"
+    if cam_obj.data.type not in ("PERSP", "ORTHO"):
+        return (f"Camera {cam_obj.name!r} is of type {cam_obj.data.type}: only perspective and "
+                "orthographic cameras are supported")
+    return None
+
+
+def target_volumes(scene, target: str = "VISIBLE", view_layer=None) -> list:
+    """The volume objects of ``scene`` a cast with ``target`` (VISIBLE, SELECTED, ACTIVE) renders."""
+    view_layer = view_layer or (bpy.context.view_layer if bpy.context.scene == scene else scene.view_layers[0])
+    objs = volumes.volume_objects(scene)
+    if target == "ACTIVE":
+        active = view_layer.objects.active
+        return [active] if volumes.is_volume(active) and active.name in scene.objects else []
+    if target == "SELECTED":
+        return [ob for ob in objs if ob.select_get(view_layer=view_layer)]
+    if target == "VISIBLE":
+        return [ob for ob in objs if ob.visible_get(view_layer=view_layer)]
+    raise CastError(f"unknown volume choice {target!r}; expected VISIBLE, SELECTED or ACTIVE")
+
+
+def volume_problem(scene, target: str = "VISIBLE", view_layer=None) -> str | None:
+    """Why no volume would be cast, or None."""
+    if not volumes.volume_objects(scene):
+        return "The scene holds no cdray volume: import one with File > Import > Label Volume"
+    if not target_volumes(scene, target, view_layer):
+        return {"ACTIVE": "The active object is not a cdray volume (select one, or cast the visible volumes)",
+                "SELECTED": "No cdray volume is selected",
+                "VISIBLE": "No cdray volume is visible in the view layer"}[target]
+    return None
+
+
+def poll_problem(context) -> str | None:
+    """What the operator's poll reports: a cast running, a missing/unsupported camera or no volume."""
+    scene = context.scene
+    if scene is None:
+        return "No scene"
+    if ModalCast.active is not None:
+        return "A cdray cast is running (Esc cancels it)"
+    return camera_problem(scene) or volume_problem(scene, settings(scene).target, context.view_layer)
+
+
+@dataclass
+class Request:
+    """A cast, gathered from Blender and checked; ``job()`` makes the worker's job."""
+
+    scene_name: str
+    camera_name: str
+    camera: object  # cdray.Camera
+    camera_kwargs: dict
+    volume_names: list
+    tasks: list  # core.job.VolumeTask
+    outputs: tuple  # subset of ("image", "points")
+    passes: tuple  # image passes
+    algorithm: str
+    samples: int
+    threads: int | None = None
+    render_outputs: tuple = field(default=())
+
+    def job(self, *, log=None, on_progress=None, progress_interval=0.05) -> _job.CastJob:
+        return _job.CastJob(self.tasks, self.camera, algorithm=self.algorithm, samples=self.samples,
+                            outputs=self.render_outputs, threads=self.threads,
+                            progress_interval=progress_interval, log=log, on_progress=on_progress)
+
+
+def _enum_value(value, items, what):
+    """An enum identifier from a property-style (``"TRILINEAR_CENTER"``) or cdray-style
+    (``"trilinear_center"``) name."""
+    ident = str(value).upper()
+    if ident not in items:
+        raise CastError(f"unknown {what} {value!r}; expected one of {sorted(i.lower() for i in items)}")
+    return ident
+
+
+def _volume_task(obj, mode, threshold_override, depsgraph) -> _job.VolumeTask:
+    status = volumes.source_status(obj)
+    if status.code == stamp.MISSING:
+        raise CastError(f"{obj.name}: {status.message}")
+    ob_eval = obj.evaluated_get(depsgraph) if depsgraph is not None else obj
+    affine = np.array(ob_eval.matrix_world, dtype=np.float64)
+    props = obj.cdray
+    if props.kind == "GRAY":
+        thr = float(props.threshold if threshold_override is None else threshold_override)
+        colors = {1: tuple(_labels.default_color(1))}
+        labels, kind = None, "gray"
+    else:
+        labels = tuple(volumes.visible_labels(obj))
+        if not labels:
+            raise CastError(f"{obj.name}: every label is hidden (show some in the cdray panel's label list)")
+        colors = volumes.label_colors(obj)
+        thr, kind = None, "labels"
+    return _job.VolumeTask(name=obj.name, stored_path=props.filepath, blend_filepath=volumes.blend_filepath(obj),
+                           kind=kind, recorded=volumes.recorded_stamp(obj), mode=mode.lower(), affine=affine,
+                           labels=labels, threshold=thr, colors=buffers.linear_colors(colors))
+
+
+def make_request(scene=None, camera=None, volume=None, *, mode=None, algorithm=None, samples=None,
+                 threshold=None, outputs=None, passes=buffers.IMAGE_PASSES, threads=None,
+                 view_layer=None, depsgraph=None) -> Request:
+    """Gather and check a cast (main thread). ``None`` means the scene's cast settings
+    (``Scene.cdray_cast``); ``camera`` an Object (default: the active camera); ``volume`` an
+    Object, a list of them, or None for the settings' choice; ``outputs`` a subset of
+    ("image", "points"); ``threshold`` overrides the gray volumes' own."""
+    import cdray
+
+    scene = scene or bpy.context.scene
+    s = settings(scene)
+    cam_obj = scene.camera if camera is None else camera
+    problem = camera_problem(scene, cam_obj)
+    if problem:
+        raise CastError(problem)
+    if view_layer is None:
+        view_layer = bpy.context.view_layer if bpy.context.scene == scene else scene.view_layers[0]
+    if depsgraph is None:
+        if bpy.context.scene == scene:
+            depsgraph = bpy.context.evaluated_depsgraph_get()
+        else:
+            depsgraph = view_layer.depsgraph
+            depsgraph.update()
+    if volume is None:
+        problem = volume_problem(scene, s.target, view_layer)
+        if problem:
+            raise CastError(problem)
+        objs = target_volumes(scene, s.target, view_layer)
+    else:
+        objs = list(volume) if isinstance(volume, (list, tuple)) else [volume]
+        bad = [getattr(o, "name", repr(o)) for o in objs if not volumes.is_volume(o)]
+        if bad or not objs:
+            raise CastError(f"not a cdray volume: {', '.join(bad)}" if bad else "no volume given")
+    mode = _enum_value(s.mode if mode is None else mode, {i[0] for i in _props().MODE_ITEMS}, "surface mode")
+    algorithm = _enum_value(s.algorithm if algorithm is None else algorithm,
+                            {i[0] for i in _props().ALGORITHM_ITEMS}, "algorithm")
+    samples = int(s.samples if samples is None else samples)
+    if not 1 <= samples <= 64:
+        raise CastError(f"samples must be in 1 .. 64, not {samples}")
+    if outputs is None:
+        outputs = OUTPUT_SETS[s.output]
+    outputs = tuple(dict.fromkeys((outputs,) if isinstance(outputs, str) else outputs))
+    bad = [o for o in outputs if o not in ("image", "points")]
+    if bad or not outputs:
+        raise CastError(f"outputs must be some of ('image', 'points'), not {outputs!r}")
+    passes = tuple(passes)
+    bad = [p for p in passes if p not in buffers.IMAGE_PASSES]
+    if bad:
+        raise CastError(f"unknown image passes {bad}; expected some of {buffers.IMAGE_PASSES}")
+    if threshold is None and s.use_threshold:
+        threshold = s.threshold
+    tasks = [_volume_task(ob, mode, threshold, depsgraph) for ob in objs]
+
+    cam_eval = cam_obj.evaluated_get(depsgraph)
+    kwargs = camera_conv.camera_params_from_blender(scene, cam_eval)
+    if kwargs["width"] < 1 or kwargs["height"] < 1:
+        raise CastError(f"the render resolution is {kwargs['width']} x {kwargs['height']} px (percentage too small)")
+    cam = cdray.Camera(**kwargs)
+    want = set()
+    if "image" in outputs:
+        want.update(passes)
+        want.add("label")  # tells hits from misses in the data images
+    if "points" in outputs:
+        want.update(("position", "normal", "label", "depth"))
+    if len(tasks) > 1:
+        want.add("depth")  # compositing
+    render_outputs = tuple(o for o in cdray.OUTPUTS if o in want)
+    return Request(scene_name=scene.name, camera_name=cam_obj.name, camera=cam, camera_kwargs=kwargs,
+                   volume_names=[o.name for o in objs], tasks=tasks, outputs=outputs, passes=passes,
+                   algorithm=algorithm.lower(), samples=samples, threads=threads, render_outputs=render_outputs)
+
+
+def _props():
+    from . import properties
+
+    return properties
+
+
+@dataclass
+class Outputs:
+    images: dict  # pass -> bpy.types.Image
+    points: object | None  # the point-cloud Object
+
+
+def write_outputs(request: Request, result: _job.JobResult) -> Outputs:
+    """Write a finished job into Blender (main thread): float images and/or the point cloud.
+    Sources that were touched but hold the same data get their new stamp."""
+    scene = bpy.data.scenes.get(request.scene_name)
+    cam_obj = bpy.data.objects.get(request.camera_name)
+    if scene is None or cam_obj is None:
+        raise CastError(f"the {'scene' if scene is None else 'camera'} of this cast is gone")
+    for name, opened in zip(request.volume_names, result.opened):
+        obj = bpy.data.objects.get(name)
+        if opened.touched and obj is not None and obj.library is None and volumes.is_volume(obj):
+            obj.cdray.stamp = opened.stamp.to_json()
+    images, points = {}, None
+    render = result.render
+    if "image" in request.outputs:
+        images = output.write_images(cam_obj, render, request.passes)
+    if "points" in request.outputs:
+        cloud = buffers.cloud_of(render, result.color, result.volume_index, result.camera)
+        points = output.write_points(scene, cam_obj, cloud)
+    return Outputs(images=images, points=points)
+
+
+def summary(request: Request, result: _job.JobResult, outs: Outputs) -> str:
+    parts = []
+    if outs.images:
+        parts.append(f"{len(outs.images)} images")
+    if outs.points is not None:
+        parts.append(f"{len(outs.points.data.points):,} points")
+    cam = result.camera
+    return (f"cdray: cast {cam.width} x {cam.height} px from {request.camera_name!r} "
+            f"({', '.join(request.volume_names)}) in {result.seconds:.2f} s: {', '.join(parts)}")
+
+
+def run(request: Request, *, log=None, on_progress=None) -> tuple:
+    """Run ``request`` to completion in this thread and write its outputs: (JobResult, Outputs).
+    Raises the readers' and the core's errors (``core.source.SourceError``, ``cdray.io.VolumeError``
+    are ValueErrors)."""
+    result = request.job(log=log, on_progress=on_progress).run()
+    return result, write_outputs(request, result)
+
+
+def use_modal(context) -> bool:
+    """Whether invoking the operator runs it modally (a worker thread, a timer, Esc to cancel):
+    in a Blender with windows; in background mode it runs to completion at once."""
+    return not bpy.app.background and getattr(context, "window", None) is not None
+
+
+class ModalCast:
+    """The modal side of a cast: a worker thread renders while the main thread, on each timer
+    tick (``update``), shows the progress in the window manager's progress indicator and the
+    status bar; when the worker is done it writes the outputs. ``cancel`` stops the worker
+    (promptly: the render checks every ``progress_interval`` s) and writes nothing."""
+
+    #: The cast that is running (one at a time), or None.
+    active: "ModalCast | None" = None
+    TIMER_STEP = 0.1
+
+    def __init__(self, request: Request):
+        self.request = request
+        self.job = request.job()
+        self.timer = None
+        self.result = None
+        self.outputs: Outputs | None = None
+        self.error: str | None = None
+        self._window = None
+        self._progress = False
+
+    def start(self, context) -> None:
+        wm = context.window_manager
+        wm.progress_begin(0, 100)
+        self._progress = True
+        self.job.start()
+        self._window = getattr(context, "window", None)
+        self.timer = wm.event_timer_add(self.TIMER_STEP, window=self._window)
+        ModalCast.active = self
+        self._status(context, "cdray: starting (Esc to cancel)")
+
+    def _status(self, context, text) -> None:
+        workspace = getattr(context, "workspace", None)
+        if workspace is not None:
+            workspace.status_text_set(text)
+
+    def update(self, context) -> str:
+        """One timer tick: "RUNNING", "FINISHED" (outputs written) or "FAILED" (``error`` says why)."""
+        wm = context.window_manager
+        wm.progress_update(int(100 * self.job.fraction))
+        if not self.job.done:
+            self._status(context, f"cdray: {self.job.message} (Esc to cancel)")
+            return "RUNNING"
+        self.job.wait()
+        try:
+            if self.job.error is not None:
+                raise self.job.error
+            self.result = self.job.result
+            self.outputs = write_outputs(self.request, self.result)
+            return "FINISHED"
+        except _job.JobCancelled:
+            self.error = "cancelled"
+            return "FAILED"
+        except (ValueError, OSError, MemoryError, RuntimeError) as exc:
+            self.error = str(exc)
+            return "FAILED"
+        finally:
+            self.end(context)
+
+    def cancel(self, context, timeout: float = 10.0) -> bool:
+        """Stop the worker and wait for it (True when it ended within ``timeout`` s); writes nothing."""
+        self.job.cancel()
+        ended = self.job.wait(timeout)
+        self.end(context)
+        return ended
+
+    def end(self, context) -> None:
+        wm = context.window_manager
+        if self.timer is not None:
+            wm.event_timer_remove(self.timer)
+            self.timer = None
+        if self._progress:
+            wm.progress_end()
+            self._progress = False
+        self._status(context, None)
+        if ModalCast.active is self:
+            ModalCast.active = None

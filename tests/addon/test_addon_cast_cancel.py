@@ -1,0 +1,150 @@
+"""Off the main thread and cancellable: the worker renders with the GIL released (the main thread
+keeps running Python meanwhile), its progress rises to 1, cancelling stops it within a fraction
+of a second and writes nothing; the modal operator's Esc path and its timer path (driven here by
+hand: background Blender has no event loop) do the same; a progress callback returning False
+cancels a scripted cast; background mode runs the operator to completion and prints progress."""
+
+from __future__ import annotations
+
+import time
+import types
+
+import numpy as np
+import pytest
+
+from test_addon_cast_helpers import add_camera, counts, image_array, import_phantom, set_resolution
+
+pytestmark = pytest.mark.bpy
+
+
+def big_request(bpy, addon, tmp_path):
+    """A cast that takes seconds (a large image, 4 x 4 samples): there is time to cancel it."""
+    obj = import_phantom(bpy, tmp_path)
+    add_camera(bpy, obj)
+    set_resolution(bpy.context.scene, 2400, 1800)
+    return addon.cast.make_request(bpy.context.scene, samples=4, outputs=("image", "points"))
+
+
+def wait_for(cond, timeout=30.0):
+    t0 = time.monotonic()
+    while not cond():
+        if time.monotonic() - t0 > timeout:
+            raise AssertionError("timed out")
+        time.sleep(0.005)
+
+
+def test_worker_releases_the_gil_and_cancels_promptly(bpy, scene, addon, tmp_path):
+    request = big_request(bpy, addon, tmp_path)
+    before = counts(bpy)
+    job = request.job().start()
+    wait_for(lambda: job.fraction > 0 or job.done)
+    assert not job.done, "the render finished before it could be cancelled: make it bigger"
+    # the main thread runs Python while the worker renders
+    gaps, last, t_end, f0 = [], time.perf_counter(), time.perf_counter() + 0.4, job.fraction
+    while time.perf_counter() < t_end:
+        time.sleep(0.002)
+        now = time.perf_counter()
+        gaps.append(now - last)
+        last = now
+    # (generous bounds: the machine may be shared; a held GIL would stall the loop for seconds)
+    assert max(gaps) < 0.3 and np.median(gaps) < 0.02, (max(gaps), np.median(gaps))
+    assert len(gaps) > 20 and not job.done and job.fraction > f0
+    t0 = time.perf_counter()
+    job.cancel()
+    assert job.wait(5.0)
+    elapsed = time.perf_counter() - t0
+    assert elapsed < 1.5, f"cancel took {elapsed:.2f} s"
+    assert isinstance(job.error, addon.core.job.JobCancelled) and job.result is None
+    assert counts(bpy) == before  # nothing written
+
+
+def test_progress_rises_to_one_and_a_callback_can_cancel(bpy, scene, addon, tmp_path):
+    obj = import_phantom(bpy, tmp_path)
+    add_camera(bpy, obj)
+    set_resolution(scene, 320, 240)
+    seen = []
+    res = addon.api.cast_camera(progress=lambda f, msg: seen.append((f, msg)))
+    fractions = [f for f, _ in seen]
+    assert fractions and fractions == sorted(fractions) and fractions[-1] == 1.0
+    assert all("casting phantom" in msg for _, msg in seen)
+    n_points = len(res.points.data.points)
+    before = counts(bpy)
+    with pytest.raises(addon.api.JobCancelled):
+        addon.api.cast_camera(progress=lambda f, msg: False, samples=3)
+    assert counts(bpy) == before and len(res.points.data.points) == n_points
+
+
+def test_modal_timer_path_finishes_like_execute(bpy, scene, addon, tmp_path):
+    obj = import_phantom(bpy, tmp_path)
+    cam = add_camera(bpy, obj)
+    set_resolution(scene, 96, 64)
+    ctx = bpy.context
+    runner = addon.cast.ModalCast(addon.cast.make_request(scene))
+    runner.start(ctx)
+    assert addon.cast.ModalCast.active is runner
+    assert not bpy.ops.cdray.cast_camera.poll()  # one cast at a time
+    with pytest.raises(RuntimeError, match="cast is running"):
+        bpy.ops.cdray.cast_camera()
+    cls = bpy.types.CDRAY_OT_cast_camera
+    reports = []
+    op = types.SimpleNamespace(_cast=runner, report=lambda kind, msg: reports.append((kind, msg)))
+    op._finished = lambda c, req, res, outs: cls._finished(op, c, req, res, outs)
+    timer = types.SimpleNamespace(type="TIMER", value="NOTHING")
+    other = types.SimpleNamespace(type="MOUSEMOVE", value="NOTHING")
+    states = []
+    for _ in range(2000):
+        assert cls.modal(op, ctx, other) == {"PASS_THROUGH"}  # the UI gets its events
+        state = cls.modal(op, ctx, timer)
+        states.append(state)
+        if state != {"PASS_THROUGH"}:
+            break
+        time.sleep(0.005)
+    assert states[-1] == {"FINISHED"}, (states[-1], reports)
+    assert addon.cast.ModalCast.active is None and runner.timer is None
+    assert reports and reports[-1][0] == {"INFO"} and "96 x 64 px" in reports[-1][1]
+    modal_images = {p: image_array(img).copy() for p, img in runner.outputs.images.items()}
+    n = counts(bpy)
+    assert bpy.ops.cdray.cast_camera() == {"FINISHED"}  # the same again, synchronously
+    assert counts(bpy) == n
+    for p, px in modal_images.items():
+        np.testing.assert_array_equal(image_array(addon.output.find_image(cam, p)), px)
+
+
+def test_escape_cancels_the_modal_cast_promptly(bpy, scene, addon, tmp_path):
+    request = big_request(bpy, addon, tmp_path)
+    before = counts(bpy)
+    ctx = bpy.context
+    runner = addon.cast.ModalCast(request)
+    runner.start(ctx)
+    wait_for(lambda: runner.job.fraction > 0 or runner.job.done)
+    assert not runner.job.done
+    cls = bpy.types.CDRAY_OT_cast_camera
+    reports = []
+    op = types.SimpleNamespace(_cast=runner, report=lambda kind, msg: reports.append((kind, msg)))
+    t0 = time.perf_counter()
+    assert cls.modal(op, ctx, types.SimpleNamespace(type="ESC", value="PRESS")) == {"CANCELLED"}
+    elapsed = time.perf_counter() - t0
+    assert elapsed < 1.5, f"Esc took {elapsed:.2f} s"
+    assert runner.job.done and isinstance(runner.job.error, addon.core.job.JobCancelled)
+    assert reports == [({"WARNING"}, "cdray: cast cancelled")]
+    assert addon.cast.ModalCast.active is None and runner.timer is None
+    assert counts(bpy) == before
+    assert bpy.ops.cdray.cast_camera.poll()  # free for the next cast
+
+    # Blender ending the operator (file loaded, window closed) goes through cancel() too
+    runner = addon.cast.ModalCast(request)
+    runner.start(ctx)
+    wait_for(lambda: runner.job.fraction > 0 or runner.job.done)
+    cls.cancel(types.SimpleNamespace(_cast=runner), ctx)
+    assert runner.job.done and addon.cast.ModalCast.active is None and counts(bpy) == before
+
+
+def test_background_invoke_runs_to_completion_and_prints_progress(bpy, scene, addon, tmp_path, capfd):
+    assert bpy.app.background
+    obj = import_phantom(bpy, tmp_path)
+    add_camera(bpy, obj)
+    set_resolution(scene, 64, 48)
+    assert bpy.ops.cdray.cast_camera("INVOKE_DEFAULT") == {"FINISHED"}
+    out = capfd.readouterr().out
+    assert "[cdray] reading phantom" in out and "[cdray] casting phantom: 100 % " in out
+    assert addon.output.find_points(scene.camera) is not None
