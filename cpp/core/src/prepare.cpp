@@ -54,21 +54,40 @@ void grow(IndexBox& box, index_t x, index_t y, index_t z) {
     box.hi = {std::max(box.hi[0], x), std::max(box.hi[1], y), std::max(box.hi[2], z)};
 }
 
-// Write code(value) for every voxel into out (x fastest); track the bounds of the voxels whose
-// code is not `background`.
+// Write code(value) for every voxel into out (x fastest); then find the bounds of the voxels
+// whose code is not `background`. Sources whose x axis is not the fastest (numpy's C order of an
+// [x, y, z] array has z fastest) are read in cache-blocked tiles: the encode is a transpose.
 template <typename S, typename T, typename Code>
 void encode(const SourceArray& src, T* out, T background, Code&& code, IndexBox& box) {
     const S* p = static_cast<const S*>(src.data);
     const Dims& d = src.dims;
-    const index_t sx = src.stride[0];
+    const index_t sx = src.stride[0], sy = src.stride[1], sz = src.stride[2];
+    if (sx == 1 || d.nx == 1) {
+        for (index_t z = 0; z < d.nz; ++z)
+            for (index_t y = 0; y < d.ny; ++y) {
+                const S* row = p + z * sz + y * sy;
+                T* __restrict o = out + d.offset(0, y, z);
+                for (index_t x = 0; x < d.nx; ++x) o[x] = code(row[x * sx]);
+            }
+    } else {
+        constexpr index_t B = 64;  // tile edge: B x B elements of S and T stay in L1
+        const bool z_inner = std::abs(sz) <= std::abs(sy);  // tile x with the faster other axis
+        const index_t na = z_inner ? d.nz : d.ny, nb = z_inner ? d.ny : d.nz;
+        const index_t sa = z_inner ? sz : sy, sb = z_inner ? sy : sz;
+        for (index_t b = 0; b < nb; ++b)
+            for (index_t a0 = 0; a0 < na; a0 += B)
+                for (index_t x0 = 0; x0 < d.nx; x0 += B) {
+                    const index_t a1 = std::min(na, a0 + B), x1 = std::min(d.nx, x0 + B);
+                    for (index_t a = a0; a < a1; ++a) {
+                        const S* base = p + a * sa + b * sb;
+                        T* __restrict o = out + (z_inner ? d.offset(0, b, a) : d.offset(0, a, b));
+                        for (index_t x = x0; x < x1; ++x) o[x] = code(base[x * sx]);
+                    }
+                }
+    }
     for (index_t z = 0; z < d.nz; ++z)
         for (index_t y = 0; y < d.ny; ++y) {
-            const S* row = p + z * src.stride[2] + y * src.stride[1];
-            T* __restrict o = out + d.offset(0, y, z);
-            if (sx == 1)
-                for (index_t x = 0; x < d.nx; ++x) o[x] = code(row[x]);
-            else
-                for (index_t x = 0; x < d.nx; ++x) o[x] = code(row[x * sx]);
+            const T* o = out + d.offset(0, y, z);
             unsigned any = 0;  // vectorisable "is anything in this row an object?"
             for (index_t x = 0; x < d.nx; ++x) any |= unsigned(o[x] != background);
             if (!any) continue;

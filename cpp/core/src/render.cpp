@@ -66,6 +66,9 @@ CoherencePlan plan_coherence(const Scene& scene, const Camera& cam, const Render
     const glm::dvec3 ey = w2i * (c2w * glm::dvec3(0.0, cam.plane_dy(), 0.0)) * scale;
     double spread = 0.0;  // max-norm growth per pixel of in-plane offset along both axes
     for (int k = 0; k < 3; ++k) spread = std::max(spread, std::abs(ex[k]) + std::abs(ey[k]));
+    // The relative margin covers the rounding of the directions the rays are traversed with
+    // (each snapped to within 2^-46 of itself, scene.cpp): a few parts in 1e14 of a pixel step.
+    spread *= 1.0 + 1e-9;
     for (int b : {16, 8, 4}) {
         const double r = std::ceil(0.5 * b * spread);
         if (r <= 8.0) {

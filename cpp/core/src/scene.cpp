@@ -31,6 +31,18 @@ void check_affine(const glm::dmat4& A) {
         throw InvalidArgument("affine: the 3x3 part is singular (determinant " + std::to_string(det) + ")");
 }
 
+// Index-space direction components below 2^-46 of the largest are rounding left by the affine
+// (a rotation by a multiple of 90 degrees, a shear, computed in floating point) and are set to
+// zero. Such a ray moves less than 2^-46 voxel sideways per voxel along it, far below the touching
+// tolerance; left alone, a ray meant to run along a voxel face would cross that face at an
+// ill-conditioned, arbitrary t, and the algorithms would each pick a different touched voxel.
+glm::dvec3 snap_direction(glm::dvec3 d) {
+    const double m = std::max({std::abs(d.x), std::abs(d.y), std::abs(d.z)});
+    for (int k = 0; k < 3; ++k)
+        if (std::abs(d[k]) <= 0x1p-46 * m) d[k] = 0.0;
+    return d;
+}
+
 // Cells of the traversal domain and the clip box of possible 1-cells, in real grid cells.
 struct Domain {
     Cell N{0, 0, 0};
@@ -77,7 +89,7 @@ RayResult cast_ray(const Grid& g, const Domain& D, const glm::dmat4& inv, const 
     const glm::dvec3 d1 = d / m;
     const double t_lo = t_min * m, t_hi = t_max * m;
     const glm::dvec3 o_idx = glm::dvec3(inv * glm::dvec4(o, 1.0));
-    const glm::dvec3 d_idx = lin_inv * d1;
+    const glm::dvec3 d_idx = snap_direction(lin_inv * d1);
     GridRay R;
     if (!setup_grid_ray(o_idx + glm::dvec3(D.shift), d_idx, D.N, D.lo, D.hi, t_lo, t_hi, R)) return res;
     if (!traverse) return res;
@@ -252,7 +264,7 @@ bool Caster::certify_miss(const glm::dvec3& origin, const glm::dvec3& direction,
             const double m = std::max({std::abs(direction.x), std::abs(direction.y), std::abs(direction.z)});
             const glm::dvec3 d1 = direction / m;
             const glm::dvec3 o_idx = glm::dvec3(S.inverse_ * glm::dvec4(origin, 1.0));
-            const glm::dvec3 d_idx = glm::dmat3(S.inverse_) * d1;
+            const glm::dvec3 d_idx = snap_direction(glm::dmat3(S.inverse_) * d1);
             GridRay R;
             if (!setup_grid_ray(o_idx + glm::dvec3(D.shift), d_idx, D.N, D.lo, D.hi, t_min * m, t_max * m, R)) {
                 ok = true;  // the ray never comes within r of a 1-cell

@@ -65,21 +65,25 @@ void chamfer_pass(T* a, const Dims& dims, T L, T cap, int dir, std::vector<T>& v
                 if (y + 1 < ny) take(ps + (y + 1) * nx);
             }
             if (rows > 0) {
-                // To the distance domain, horizontal min of 3, one step further away, merge.
+                // To the distance domain, horizontal min of 3, one step further away, merge
+                // (plain elementwise loops: the compiler vectorises them).
                 for (index_t x = 0; x < nx; ++x) v[x] = T(std::max(v[x], L) - L);
-                T left = v[0];
-                for (index_t x = 0; x < nx; ++x) {
-                    const T right = x + 1 < nx ? v[x + 1] : v[x];
-                    const T m = std::min(std::min(left, v[x]), right);
-                    left = v[x];
-                    d[x] = std::min(d[x], T(m + 1));
+                if (nx == 1) {
+                    d[0] = std::min(d[0], T(v[0] + 1));
+                } else {
+                    d[0] = std::min(d[0], T(std::min(v[0], v[1]) + 1));
+                    for (index_t x = 1; x + 1 < nx; ++x)
+                        d[x] = std::min(d[x], T(std::min(std::min(v[x - 1], v[x]), v[x + 1]) + 1));
+                    d[nx - 1] = std::min(d[nx - 1], T(std::min(v[nx - 2], v[nx - 1]) + 1));
                 }
             }
-            // The serial dependency along the row.
+            // The serial dependency along the row, carried in a register (not through memory).
             if (dir > 0) {
-                for (index_t x = 1; x < nx; ++x) d[x] = std::min(d[x], T(d[x - 1] + 1));
+                T prev = d[0];
+                for (index_t x = 1; x < nx; ++x) d[x] = prev = std::min(d[x], T(prev + 1));
             } else {
-                for (index_t x = nx - 2; x >= 0; --x) d[x] = std::min(d[x], T(d[x + 1] + 1));
+                T prev = d[nx - 1];
+                for (index_t x = nx - 2; x >= 0; --x) d[x] = prev = std::min(d[x], T(prev + 1));
             }
             for (index_t x = 0; x < nx; ++x) {
                 const T dd = std::min(d[x], dcap);

@@ -106,7 +106,10 @@ inline int slope_roots(const Cubic& g, double S, double out[2]) {
 inline double refine_root(const Cubic& g, double lo, double hi) {
     // Stop when the bracket or the Newton step is within a few ulps of s: the root is then
     // known to double precision (no epsilon beyond rounding).
-    double s = 0.5 * (lo + hi);
+    // Start from the secant through the bracket ends (regula falsi), then Newton.
+    const double g_lo = g(lo), g_hi = g(hi);
+    double s = g_hi > g_lo ? lo + (hi - lo) * (-g_lo / (g_hi - g_lo)) : 0.5 * (lo + hi);
+    if (!(s > lo && s < hi)) s = 0.5 * (lo + hi);
     for (int it = 0; it < 200; ++it) {
         const double v = g(s);
         if (v < 0.0)

@@ -58,10 +58,26 @@ struct GridRay {
     }
 };
 
-// Ray parameter at which the ray entered cell G: the clipped start for the first cell, else the
-// crossing of the entry face's plane.
-inline double entry_t(const GridRay& R, const Cell& G, int face, bool first) {
-    return first ? R.t0 : R.t_plane(face, G[face]);
+// Ray parameter at which the ray enters cell G: the clipped start t0 for the first cell, else
+// the last crossing of a lower plane of G on an axis the traversal has moved along since the
+// start (the slab entry), and in `face` that plane's axis. Computed from the ray itself, not from
+// the traversal's control variable: CD's entry point p accumulates rounding, and on a ray nearly
+// parallel to a face a 1e-16 error in p moves the crossing of that face by a lot in t; the slab
+// entry keeps the reported t the entry of the reported cell. Axes not moved along since the start
+// are left out: the ray has been inside that slab since t0, and a plane it runs almost parallel
+// to would give an ill-conditioned (arbitrarily late) crossing.
+inline double entry_t(const GridRay& R, const Cell& G, int& face, bool first) {
+    double t = R.t0;
+    if (first) return t;
+    for (int k = 0; k < 3; ++k)
+        if (G[k] > R.start[k]) {
+            const double tk = R.t_plane(k, G[k]);
+            if (tk > t) {
+                t = tk;
+                face = k;
+            }
+        }
+    return t;
 }
 
 // Clip a grid-space ray (origin og, direction dg, unmirrored) against the cells
@@ -184,8 +200,9 @@ struct DirectSteps {
         for (int a = 0; a < 3; ++a)
             for (int b = 0; b < 3; ++b)
                 if (R.r[a] > 0.0) {
-                    thr[a][b] = (R.r[a] - R.r[b]) / R.r[a];
-                    ratio[a][b] = R.r[b] / R.r[a];
+                    // With the reciprocal R.inv: no division per ray.
+                    thr[a][b] = (R.r[a] - R.r[b]) * R.inv[a];
+                    ratio[a][b] = R.r[b] * R.inv[a];
                 }
     }
     double t(int a, int b, index_t n) const { return double(n) * thr[a][b]; }

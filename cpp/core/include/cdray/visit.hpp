@@ -50,7 +50,7 @@ struct ZeroOrderVisitor : VisitorBase {
         const index_t off = g.dims.offset(v[0], v[1], v[2]);
         const index_t d = g.distance(off);
         if (d > 0) return d;
-        const double t_enter = entry_t(R, G, face, first);
+        const double t_enter = entry_t(R, G, face, first);  // may update face
         if (t_enter > R.t1) return 0;
         hit.t = t_enter;
         hit.label = g.label(off);
@@ -154,6 +154,7 @@ struct TrilinearVisitor : VisitorBase {
         if (t_enter > R.t1) return 0;
         CellFields<Grid> cf;
         fields(v, cf);
+        if (cf.count == 0) return 1;  // no visible label at the corners: no surface here
         const double t_leave = std::min(R.t_exit(G), R.t1);
         const double S = std::max(0.0, t_leave - t_enter);
         // Cell-local coordinates: center cells start half a voxel below the sample.
