@@ -23,7 +23,7 @@ import numpy as np  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
-RESULTS = HERE / "results"
+RESULTS = Path(os.environ.get("CDRAY_BENCH_RESULTS") or HERE / "results")  # CI writes elsewhere
 DATA = ROOT.parent / "shared" / "data"
 
 try:  # PYTHONPATH or an installed cdray first, else the dev module of tools/dev_build.sh

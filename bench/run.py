@@ -20,7 +20,7 @@ from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
-RESULTS = HERE / "results"
+RESULTS = Path(os.environ.get("CDRAY_BENCH_RESULTS") or HERE / "results")  # CI writes elsewhere
 SCRIPTS = ["paper_phantoms.py", "error_vs_time.py", "scaling.py"]
 
 

@@ -35,6 +35,16 @@ for ver in ${CDRAY_PYTHONS:-3.11 3.13}; do
   fi
 done
 
+# A whole run (no pytest arguments) also runs the benchmarks' quick mode once, as a smoke test
+# of bench/ (results go to build/bench-ci, not over the committed bench/results).
+if ((${#failed[@]} == 0)) && (($# == 0)) && [[ "${CDRAY_SKIP_BENCH:-0}" == 0 ]]; then
+  first="${CDRAY_PYTHONS:-3.11 3.13}"; first="${first%% *}"
+  cdray_log "benchmarks --quick on Python $first (results in build/bench-ci)"
+  if ! CDRAY_BENCH_RESULTS="$CDRAY_ROOT/build/bench-ci" "${pythons[$first]}" bench/run.py --quick; then
+    failed+=("bench --quick")
+  fi
+fi
+
 if ((${#failed[@]})); then
   cdray_log "FAILED on Python ${failed[*]}"
   exit 1
