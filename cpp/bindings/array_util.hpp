@@ -48,6 +48,12 @@ inline SourceArray source_of(const py::array& a) {
     if (a.ndim() != 3) throw InvalidArgument("volume must be 3-D [x, y, z], got shape " + shape_str(a));
     for (int k = 0; k < 3; ++k)
         if (a.shape(k) == 0) throw InvalidArgument("volume has an empty axis: shape " + shape_str(a));
+    // The prepared grid holds one code per voxel: refuse sizes no machine could hold (2**40
+    // voxels = 1 TiB at one byte) before any size computation can overflow.
+    double voxels = 1.0;
+    for (int k = 0; k < 3; ++k) voxels *= double(a.shape(k));
+    if (voxels > 1099511627776.0)
+        throw InvalidArgument("volume of shape " + shape_str(a) + " has more than 2**40 voxels");
     const py::dtype dt = a.dtype();
     if (!dt.attr("isnative").cast<bool>())
         throw InvalidArgument("volume dtype " + std::string(py::str(dt)) + " is not in native byte order");

@@ -208,17 +208,22 @@ GrayGrid prepare_gray(const SourceArray& src, double threshold) {
     g.threshold = threshold;
     g.dist.resize(static_cast<size_t>(src.dims.count()));
     double vmin = std::numeric_limits<double>::infinity();
+    bool infinite = false;
     dispatch_dtype(src.dtype, [&](auto tag) {
         using S = decltype(tag);
         for_each_value<S>(src, [&](S v) {
             const double dv = double(v);
             if (dv < vmin) vmin = dv;  // NaN never compares less
+            infinite |= std::isinf(dv);
         });
-        auto code = [&](S v) -> std::uint8_t { return double(v) >= threshold ? 0 : 255; };
-        encode<S, std::uint8_t>(src, g.dist.data(), 255, code, g.objects);
+        if (infinite) return;
+        auto code = [&](S v) -> std::uint8_t { return double(v) >= threshold ? 0 : GrayGrid::cap; };
+        encode<S, std::uint8_t>(src, g.dist.data(), GrayGrid::cap, code, g.objects);
     });
+    if (infinite)
+        throw InvalidArgument("gray-level samples must be finite (NaN counts as background); found +-inf");
     g.background = vmin < threshold ? vmin : threshold - std::max(std::abs(threshold), 1.0);
-    if (!g.objects.empty()) chessboard_transform<std::uint8_t>(g.dist.data(), g.dims, 0, 255);
+    if (!g.objects.empty()) chessboard_transform<std::uint8_t>(g.dist.data(), g.dims, 0, GrayGrid::cap);
     return g;
 }
 

@@ -29,6 +29,14 @@ void check_affine(const glm::dmat4& A) {
     const double cols = glm::length(L[0]) * glm::length(L[1]) * glm::length(L[2]);
     if (!(std::abs(det) > 1e-12 * cols) || scale == 0.0)
         throw InvalidArgument("affine: the 3x3 part is singular (determinant " + std::to_string(det) + ")");
+    // Voxel sizes far outside any physical unit would put index <-> world products near the ends
+    // of double range (their cube is the determinant); refuse them rather than lose hits.
+    for (int c = 0; c < 3; ++c) {
+        const double len = glm::length(L[c]);
+        if (!(len >= 1e-60 && len <= 1e60))
+            throw InvalidArgument("affine: voxel axis " + std::to_string(c) + " has length " + std::to_string(len) +
+                                  ", outside 1e-60 .. 1e60");
+    }
 }
 
 // Index-space direction components below 2^-46 of the largest are rounding left by the affine
@@ -83,9 +91,12 @@ RayResult cast_ray(const Grid& g, const Domain& D, const glm::dmat4& inv, const 
                    const glm::dmat3& nmat, glm::dvec3 o, glm::dvec3 d, double t_min, double t_max,
                    Algorithm algo, double thr, Workspace ws, const Pyramid* pyramid, bool traverse) {
     RayResult res;
-    // Scale the direction so its largest component is 1: t is rescaled on the way out, and no
-    // product of tiny (even subnormal) components can underflow in the traversal or the cubic.
-    const double m = std::max({std::abs(d.x), std::abs(d.y), std::abs(d.z)});
+    // Scale the direction by a power of two so its largest component is in [0.5, 1): exact, so t
+    // converts back without rounding (a start inside hits at exactly t_min), and no product of tiny
+    // (even subnormal) components can underflow in the traversal or the cubic.
+    int ex = 0;
+    std::frexp(std::max({std::abs(d.x), std::abs(d.y), std::abs(d.z)}), &ex);
+    const double m = std::ldexp(1.0, ex);
     const glm::dvec3 d1 = d / m;
     const double t_lo = t_min * m, t_hi = t_max * m;
     const glm::dvec3 o_idx = glm::dvec3(inv * glm::dvec4(o, 1.0));
@@ -96,7 +107,7 @@ RayResult cast_ray(const Grid& g, const Domain& D, const glm::dmat4& inv, const 
 
     auto finish = [&](const CellHit& h) {
         res.hit = true;
-        res.t = h.t / m;
+        res.t = std::clamp(h.t / m, t_min, t_max);  // (exact but for rounding of the clip)
         res.position = o + h.t * d1;
         res.label = h.label;
         res.voxel = h.cell;
@@ -261,7 +272,9 @@ bool Caster::certify_miss(const glm::dvec3& origin, const glm::dvec3& direction,
                 D.lo[k] -= r;
                 D.hi[k] += r;
             }
-            const double m = std::max({std::abs(direction.x), std::abs(direction.y), std::abs(direction.z)});
+            int ex = 0;
+            std::frexp(std::max({std::abs(direction.x), std::abs(direction.y), std::abs(direction.z)}), &ex);
+            const double m = std::ldexp(1.0, ex);
             const glm::dvec3 d1 = direction / m;
             const glm::dvec3 o_idx = glm::dvec3(S.inverse_ * glm::dvec4(origin, 1.0));
             const glm::dvec3 d_idx = snap_direction(glm::dmat3(S.inverse_) * d1);

@@ -37,12 +37,16 @@ def _affine(affine, spacing, origin) -> np.ndarray:
     if affine is not None and (spacing is not None or origin is not None):
         raise ValueError("give either affine or spacing/origin, not both")
     if affine is not None:
+        if np.iscomplexobj(affine) or np.asarray(affine).dtype.kind not in "fiub":
+            raise TypeError(f"affine must be a real 4x4 matrix, got dtype {np.asarray(affine).dtype}")
         a = np.array(affine, dtype=np.float64)
         if a.shape != (4, 4):
             raise ValueError(f"affine must be a 4x4 matrix, got shape {a.shape}")
         return a
     a = np.eye(4)
     if spacing is not None:
+        if np.iscomplexobj(spacing) or np.asarray(spacing).dtype.kind not in "fiu":
+            raise TypeError(f"spacing must be real numbers, got {spacing!r}")
         s = np.broadcast_to(np.asarray(spacing, dtype=np.float64), (3,))
         if not np.all(np.isfinite(s)) or np.any(s == 0):
             raise ValueError(f"spacing must be finite and nonzero, got {tuple(s)}")
@@ -133,7 +137,10 @@ class Scene:
             if labels is None:
                 visible = sorted(self._label_counts)
             else:
-                visible = sorted({int(v) for v in labels})
+                vals = list(labels)
+                if any(isinstance(v, (str, bytes)) or not float(v).is_integer() for v in vals):
+                    raise ValueError(f"labels must be integers, got {vals[:5]}")
+                visible = sorted({int(v) for v in vals})
                 bad = [v for v in visible if v < 1 or v > MAX_LABEL]
                 if bad:
                     raise ValueError(f"labels must be in 1 .. {MAX_LABEL}, got {bad[:5]}")
@@ -226,6 +233,8 @@ class Scene:
             raise ValueError(f"unknown algorithm {algorithm!r}; expected one of {ALGORITHMS}")
         origins = _float_rays(origins, "origins")
         directions = _float_rays(directions, "directions")
+        t_min, t_max = _bound(t_min, "t_min"), _bound(t_max, "t_max")
+        self._check_t_range(origins, directions)
         if threads is not None and (not isinstance(threads, (int, np.integer)) or threads < 1):
             raise ValueError(f"threads must be a positive integer or None, got {threads!r}")
         out = self._core.cast(
@@ -287,11 +296,48 @@ class Scene:
         stats["prepare_seconds"] = self.prepare_seconds
         return RenderResult(width=camera.width, height=camera.height, colors=cols, stats=stats, **raw)
 
+    def _check_t_range(self, origins: np.ndarray, directions: np.ndarray) -> None:
+        """Refuse directions so short that the t of a hit could overflow float64.
+
+        Any hit lies in the array's world box, so t <= (largest distance from the origin to a box
+        corner) / |direction|; the bound is checked in logarithms so it cannot overflow itself.
+        """
+        if not len(origins):
+            return
+        idx = np.array([[i, j, k] for i in (-1.5, self.shape[0] + 0.5) for j in (-1.5, self.shape[1] + 0.5)
+                        for k in (-1.5, self.shape[2] + 0.5)])
+        corners = idx @ self._affine[:3, :3].T + self._affine[:3, 3]
+        o = np.asarray(origins, dtype=np.float64)
+        d = np.asarray(directions, dtype=np.float64)
+        if not (np.all(np.isfinite(o)) and np.all(np.isfinite(d))):
+            return  # the core names the bad ray
+        far = np.zeros(len(o))
+        for c in corners:
+            far = np.maximum(far, np.max(np.abs(o - c), axis=1))
+        dmax = np.max(np.abs(d), axis=1)
+        with np.errstate(divide="ignore"):
+            room = np.log2(np.maximum(far, 1e-300) * np.sqrt(3.0)) - np.log2(dmax)
+        bad = np.flatnonzero((dmax > 0) & (room > 1000.0))
+        if len(bad):
+            i = int(bad[0])
+            raise ValueError(f"directions[{i}] = {d[i].tolist()} is too short for its distance to the volume: "
+                             "the hit's t would overflow float64; scale the direction up")
+
     def __repr__(self) -> str:
         return (
             f"cdray.Scene(shape={self.shape}, mode={self.mode!r}, kind={self.kind!r}, "
             f"labels={len(self._visible)}, storage={self.storage_dtype})"
         )
+
+
+def _bound(v, what: str):
+    """A scalar or (N,) array of real numbers (not strings or objects)."""
+    if isinstance(v, (bool, np.bool_)) or isinstance(v, (str, bytes)):
+        raise TypeError(f"{what} must be a number or an array of numbers, got {v!r}")
+    arr = np.asarray(v)
+    if arr.dtype.kind not in "fiu":
+        raise TypeError(f"{what} must be a number or an array of numbers, got dtype {arr.dtype}")
+    return float(arr) if arr.ndim == 0 else arr
 
 
 def _float_rays(a, what: str) -> np.ndarray:

@@ -18,6 +18,7 @@
 #pragma once
 
 #include <algorithm>
+#include <limits>
 #include <cstdint>
 #include <vector>
 
@@ -99,6 +100,9 @@ void chamfer_pass(T* a, const Dims& dims, T L, T cap, int dir, std::vector<T>& v
 template <typename T>
 void chessboard_transform(T* a, const Dims& dims, T L, T cap) {
     if (dims.count() == 0) return;
+    // The row pass adds one to distances up to cap - L: that must not wrap around in T.
+    if (!(T(cap - L) < std::numeric_limits<T>::max()))
+        throw InvalidArgument("chessboard_transform: cap - L must be below the largest value of the type");
     std::vector<T> v(static_cast<size_t>(dims.nx)), h(static_cast<size_t>(dims.nx));
     detail::chamfer_pass(a, dims, L, cap, +1, v, h);
     detail::chamfer_pass(a, dims, L, cap, -1, v, h);

@@ -3,7 +3,7 @@
 // LabelGrid<T>: code <= L is an object voxel holding its label; code L + d is a background voxel
 // at chessboard distance d (clamped at cap - L) from the nearest object voxel.
 // GrayGrid: the source samples (not copied) and one uint8 per sample: 0 for an object sample
-// (value >= threshold), else the distance, clamped at 255.
+// (value >= threshold), else the distance, clamped at 254 (the transform needs cap + 1 to fit).
 #pragma once
 
 #include <array>
@@ -72,6 +72,7 @@ struct SampleView {
 };
 
 struct GrayGrid {
+    static constexpr std::uint8_t cap = 254;  // largest stored distance (distance.hpp: cap - L < 255)
     Dims dims;
     SampleView samples;
     double threshold = 0.0;

@@ -46,11 +46,22 @@ struct Trilinear {
     }
 
     // The cubic g(s) = T(u0 + s du) - thr, built by multiplying the linear factors axis by axis.
+    // The values are first scaled by a power of two (exact) that brings the largest of them and the
+    // threshold near 1, so that products in the coefficients and the derivative's discriminant
+    // neither underflow nor overflow for gray levels of any magnitude; the roots do not change.
     Cubic along(const dvec3& u0, const dvec3& du, double thr) const {
+        double m = std::abs(thr);
+        for (double x : v) m = std::max(m, std::abs(x));
+        int ex = 0;
+        if (m > 0.0 && std::isfinite(m)) std::frexp(m, &ex);
+        const double k = std::ldexp(1.0, -ex);
+        double w[8];
+        for (int i = 0; i < 8; ++i) w[i] = v[i] * k;
+        thr *= k;
         // x: A_bc(s) = p + q s for the four x-edges (b, c).
         double p[4], q[4];
         for (int e = 0; e < 4; ++e) {
-            const double lo = v[2 * e], d = v[2 * e + 1] - lo;
+            const double lo = w[2 * e], d = w[2 * e + 1] - lo;
             p[e] = lo + d * u0.x;
             q[e] = d * du.x;
         }

@@ -15,6 +15,8 @@
 #include <algorithm>
 #include <type_traits>
 
+#include <glm/geometric.hpp>
+
 #include "cdray/grid.hpp"
 #include "cdray/surface.hpp"
 #include "cdray/traverse.hpp"
@@ -96,11 +98,11 @@ struct TrilinearVisitor : VisitorBase {
                 for (int b = 0; b < 2; ++b)
                     for (int a = 0; a < 2; ++a) {
                         if constexpr (Center) {
-                            double m = 0;
+                            double m = 0;  // the mean, summed in eighths: no overflow near 1e308
                             for (int k = 0; k < 2; ++k)
                                 for (int j = 0; j < 2; ++j)
-                                    for (int i = 0; i < 2; ++i) m += s[a + i][b + j][c + k];
-                            T.v[a + 2 * b + 4 * c] = m * 0.125;
+                                    for (int i = 0; i < 2; ++i) m += 0.125 * s[a + i][b + j][c + k];
+                            T.v[a + 2 * b + 4 * c] = m;
                         } else {
                             T.v[a + 2 * b + 4 * c] = s[a][b][c];
                         }
@@ -167,10 +169,19 @@ struct TrilinearVisitor : VisitorBase {
         for (int q = 0; q < cf.count; ++q) {
             if (cf.f[q].max_value() < thr) continue;
             // Rounding error of evaluating the cubic: a few ulps of the largest value involved.
-            const double touch_eps =
-                entered ? 64.0 * 2.220446049250313e-16 * (std::max(std::abs(cf.f[q].max_value()), std::abs(cf.f[q].min_value())) + std::abs(thr)) : 0.0;
+            // (along() scales the values to about 1, so the bound is relative.)
+            const double touch_eps = entered ? 64.0 * 2.220446049250313e-16 * 2.0 : 0.0;
             double s;
             if (first_root(cf.f[q].along(u0, d_idx, thr), S, s, touch_eps) && s < best) {
+                // A crossing from below rises along the ray. A root where the field falls (beyond
+                // rounding) is a tangential touch that rounding put on the object side, typically
+                // at the cell's exit face: passed over (touches may be reported or not), as its
+                // normal would face along the ray. A start inside (s == 0 of the first cell) stays.
+                const bool start_inside = !entered && s == 0.0;
+                const dvec3 grad = cf.f[q].gradient(u0 + s * d_idx);
+                const double rise = glm::dot(grad, d_idx);
+                const double scale = glm::length(grad) * glm::length(d_idx);
+                if (!start_inside && rise < -1e-9 * scale) continue;
                 best = s;
                 best_q = q;
             }
