@@ -348,23 +348,29 @@ def _():
     return len(h.hit) == 0 and h.position.shape == (0, 3), repr(h)
 
 
-@case("a hit has a finite t (tiny directions)", works=True)
+@case("a hit has a finite t (tiny directions), or a ValueError", works=True)
 def _():
     s = _scene()
     out = []
     for scale in (1e-300, 1e-307, 1e-308, 1e-310, 1e-320):
-        h = s.cast(O1, D1 * scale)
+        try:
+            h = s.cast(O1, D1 * scale)
+        except ValueError:  # rejecting a direction whose t would overflow is a clear answer too
+            continue
         if h.hit[0] and not np.isfinite(h.t[0]):
             out.append(f"direction {D1[0] * scale}: hit=True t={h.t[0]} position={h.position[0]}")
     return not out, "; ".join(out)
 
 
-@case("a hit has a finite t (origin 1e308 away)", works=True)
+@case("a hit has a finite t (origin 1e308 away), or a ValueError", works=True)
 def _():
     s = _scene()
     out = []
     for far in (1e300, 1e307, 1.7e308):
-        h = s.cast([[-far, 2.5, 3.0]], [[1.0, 0.0, 0.0]])
+        try:
+            h = s.cast([[-far, 2.5, 3.0]], [[1.0, 0.0, 0.0]])
+        except ValueError:
+            continue
         if h.hit[0] and not np.isfinite(h.t[0]):
             out.append(f"far {far}: hit=True t={h.t[0]}")
         if h.hit[0] and not np.all(np.isfinite(h.position[0])):

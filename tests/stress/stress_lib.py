@@ -540,7 +540,8 @@ def trilinear_metrics(h, field: TrilinearField, affine, ow, dw, tmin):
     gn = np.sqrt(np.sum(g * g, axis=1))
     nrm = np.asarray(h.normal[idx])
     exp = normals_to_world(affine, -np.asarray(g, np.float64))
-    a = np.where(at_start, _angle(nrm, -dw[idx]), _angle(nrm, exp))
+    # a hit within rounding of t_min on the surface itself may follow either convention
+    a = np.where(at_start, np.minimum(_angle(nrm, -dw[idx]), _angle(nrm, exp)), _angle(nrm, exp))
     use = at_start | (gn >= LD(1e-3) * LD(field.scale))
     ang[idx] = np.where(use, a, np.nan)
     return t_err, pos_err, ang

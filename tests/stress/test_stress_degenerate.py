@@ -121,8 +121,11 @@ def test_stress_hit_t_inside_window(mode):
     n = S.pick(3000, 30000)
     o = rng.uniform(-0.5, np.array(vol.shape) - 0.5, size=(n, 3))
     d = rng.normal(size=(n, 3)) * 10.0 ** rng.uniform(-2, 2, size=(n, 1))
-    t_min = rng.uniform(0, 3, size=n) / np.abs(d).max(axis=1)
-    t_max = t_min + rng.uniform(0, 4, size=n) / np.abs(d).max(axis=1)
+    # windows independent of the direction's scale (t_min = k / max|d| would round-trip the core's
+    # internal t * max|d| / max|d| exactly far more often than an arbitrary t_min does)
+    t_min = rng.uniform(0, 3, size=n) / np.abs(d).max(axis=1) * rng.uniform(0.5, 1.5, size=n)
+    t_max = t_min + rng.uniform(0, 4, size=n) / np.abs(d).max(axis=1) * rng.uniform(0.5, 1.5, size=n)
+    t_max[::5] = t_min[::5]  # zero-length windows: a hit must be at exactly t_min
     bad = {}
     for alg in S.ALGORITHMS:
         h = scene.cast(o, d, algorithm=alg, t_min=t_min, t_max=t_max)
@@ -169,7 +172,7 @@ def test_stress_signed_zero_symmetry(mode):
         assert np.all((h1.normal == h2.normal) | (np.isnan(h1.normal) & np.isnan(h2.normal))), alg
 
 
-@pytest.mark.parametrize("k", [-1000, -300, -52, 53, 300, 1000])
+@pytest.mark.parametrize("k", [-960, -300, -52, 53, 300, 1000])
 @pytest.mark.parametrize("mode", S.MODES)
 def test_stress_power_of_two_direction_scaling(mode, k):
     """(o, d * 2**k) is the same ray with t / 2**k: every output bit-identical, t scaled exactly
@@ -183,6 +186,20 @@ def test_stress_power_of_two_direction_scaling(mode, k):
     scale = np.ldexp(1.0, k)
     ok = np.all(np.isfinite(d * scale), axis=1) & np.all((d == 0) | (np.abs(d * scale) >= 2.2250738585072014e-308), axis=1)
     o, d = o[ok], d[ok]
+    # a direction too short for the ray's distance to the volume (its t would overflow) may be
+    # rejected with ValueError: keep the rays the core accepts at this scale
+    try:
+        scene.cast(o, d * scale)
+    except ValueError:
+        keep = []
+        for i in range(len(o)):
+            try:
+                scene.cast(o[i:i + 1], d[i:i + 1] * scale)
+                keep.append(i)
+            except ValueError:
+                pass
+        assert len(keep) > len(o) // 2, f"{len(o) - len(keep)} of {len(o)} rays rejected at scale 2**{k}"
+        o, d = o[keep], d[keep]
     for alg in S.ALGORITHMS:
         h1 = scene.cast(o, d, algorithm=alg)
         h2 = scene.cast(o, d * scale, algorithm=alg)
@@ -230,3 +247,53 @@ def test_stress_tiny_component_equals_zero(mode, eps):
                         f"d0={d0[i].tolist()} d={tiny[i].tolist()}: zero -> hit={h0.hit[i]} t={h0.t[i]!r} "
                         f"voxel={h0.voxel[i].tolist()}; tiny -> hit={h1.hit[i]} t={h1.t[i]!r} voxel={h1.voxel[i].tolist()}",
                         pytrace=False)
+
+
+def test_stress_cd_entry_parameter_ray_in_a_face_plane():
+    """A ray lying in the sample plane z = 5 of a trilinear_vertex scene under a rotated affine:
+    in index space its z component is rounding noise and its z origin a few ulps off the plane.
+
+    Found by this suite (long mode, special rays of kind parallel_face): cd, cd_tabulated and
+    cd_scaled took the cell's entry parameter from the plane of the face their control variable
+    said the ray had crossed; for an axis the ray runs (almost) parallel to, a 1e-16 error in that
+    variable moves the crossing by a lot in t, the cell (3, 1, 5) holding the crossing was tested
+    on an empty interval and skipped, and the next cell reported a "hit" at its entry, inside the
+    object (f > 0.5 there, the crossing itself was 0.19 earlier). fvt and octree: t = 59.656...
+    in cell (3, 1, 5); cd: t = 59.847... in cell (3, 0, 5). Three object voxels suffice."""
+    vol = np.zeros((12, 12, 12), np.uint8)
+    vol[2, 11, 5] = vol[3, 1, 5] = vol[11, 4, 10] = 5
+    a = np.array([[0.017606300282797045, 0.016956944284415996, -0.054830687918658284, -1.4081123496100456],
+                  [-0.02725171753814156, 0.042458984010419046, 0.007647420386248808, 0.4001601783339008],
+                  [0.04081039183782767, 0.021037072853158402, 0.02876156889485498, -0.5287617889328168],
+                  [0.0, 0.0, 0.0, 1.0]])
+    o = np.array([[-0.8612373457466297, 1.0621947346058032, 1.0143825497860837]])
+    d = np.array([[-0.012435070221765347, -0.011262143704613304, -0.02071156512339125]])
+    scene = cdray.Scene(vol, mode="trilinear_vertex", affine=a)
+    base = scene.cast(o, d, algorithm="fvt")
+    # the ray lies in the plane z = 5 (to rounding): the crossing is in cell (3, 1, 5) or (3, 1, 4)
+    assert base.hit[0] and base.voxel[0].tolist() in ([3, 1, 5], [3, 1, 4]), (base.t, base.voxel)
+    for alg in S.ALGORITHMS:
+        h = scene.cast(o, d, algorithm=alg)
+        assert (bool(h.hit[0]), h.voxel[0].tolist()) == (True, base.voxel[0].tolist()) and \
+            abs(h.t[0] - base.t[0]) <= 1e-9 * base.t[0], (
+            f"{alg}: hit={h.hit[0]} t={h.t[0]!r} voxel={h.voxel[0].tolist()}; fvt: t={base.t[0]!r} "
+            f"voxel {base.voxel[0].tolist()}")
+
+
+def test_stress_touch_at_a_cell_exit_normal():
+    """A lone label sample in trilinear_vertex mode: f = 0.5 exactly at the midpoint (0, 0.5, 0)
+    of the edge towards the outside sample (0, 1, 0), and below 0.5 around it on the ray aimed
+    there. Touching the closed object at one point may be reported or not (docs/api.md), but a
+    reported hit's normal must not face along the ray (the reference's rule). Found by this suite
+    (a touch that falls at a cell's exit, after the fix for touches at a cell's entry): every
+    algorithm reports t = 0.9999999999999999 in cell (-1, 0, -1) with normal
+    (-0.408, 0.816, -0.408), dot(normal, direction) > 0."""
+    scene = cdray.Scene(np.full((1, 1, 1), 9, np.uint8), mode="trilinear_vertex")
+    o = np.array([[56.21746091954067, -16.511145785863604, -5.797158026121714]])
+    d = np.array([[-56.21746091954067, 17.011145785863604, 5.797158026121714]])
+    for alg in S.ALGORITHMS:
+        h = scene.cast(o, d, algorithm=alg)
+        if h.hit[0]:
+            assert float(h.normal[0] @ d[0]) <= 1e-9 * np.linalg.norm(d[0]), (
+                f"{alg}: touch reported at t={h.t[0]!r} cell {h.voxel[0].tolist()} with normal {h.normal[0].tolist()} "
+                f"facing along the ray (dot {float(h.normal[0] @ d[0]):.3g})")

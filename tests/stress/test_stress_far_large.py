@@ -118,6 +118,10 @@ def _crop_rays(rng, lo, size, shape, n, mode):
     o = np.where(rng.random((n, 3)) < 0.2, np.round(o * 2) / 2, o)
     d = rng.normal(size=(n, 3)) * 10.0 ** rng.uniform(-1, 1, size=(n, 1))
     d = np.where(rng.random((n, 3)) < 0.1, 0.0, d)
+    # half of them in the last z slice (the largest linear offsets: z * nx * ny), nearly in-plane
+    last = rng.random(n) < 0.5
+    o[last, 2] = shape[2] - 1 + rng.uniform(-0.4, 0.4, size=int(last.sum()))
+    d[last, 2] = np.where(rng.random(int(last.sum())) < 0.5, 0.0, d[last, 2] * 1e-3)
     d[~np.any(d != 0, axis=1)] = [1.0, -1.0, 0.5]
     with np.errstate(divide="ignore"):
         t_hi = np.where(d > 0, (outer - o) / d, np.where(d < 0, (inner - o) / d, np.inf)).min(axis=1)
@@ -244,7 +248,7 @@ def test_stress_distance_clamp_line(storage):
     Minimal reproducer: float32 volume (1101, 1, 1) with 1.0 at x = 0 and x = 1100, threshold
     0.5, ray origin (1, 0, 0) direction (1, 0, 0), cd: 40 steps; distances clamped at 255 give 13
     (the uint8 label scene of the same mask takes 16 with its clamp of 128)."""
-    clamp, label = {"uint8": (128, 5), "uint16": (32768, 300), "gray": (255, 1)}[storage]
+    clamp, label = {"uint8": (128, 5), "uint16": (32768, 300), "gray": (254, 1)}[storage]
     # distances grow from both ends of a gap, so only gaps longer than 2 x clamp reach the clamp
     gaps = [1, 2, 127, 128, 129, 255, 256, 257, 383, 384, 385, 511, 640, 700, 769, 1023, 1100, 1300]
     if storage == "uint16":
@@ -381,3 +385,70 @@ def test_stress_ill_conditioned_affine(aniso):
                         f"hit={h.hit[i]} t={h.t[i]!r} voxel={h.voxel[i].tolist()}; reference first interior voxel "
                         f"{ref.first_voxel[i].tolist()} at t={ref.t_interior[i]!r}")
     assert not bad, f"affine cond {cond:.3g}:\n" + "\n".join(f"{k}: {v}" for k, v in bad.items())
+
+
+def test_stress_gray_distance_overestimate_minimal():
+    """Found by this suite (long mode, a gray plateau scene): the gray grid's distance to the
+    nearest object sample can be too LARGE, so the CD variants jump over an object voxel. Mechanism
+    (the transform's first pass, gray grid L = 0, cap = 255): for the first row holding an object,
+    the neighbour rows of the previous row / slice are all at the cap, 255 + 1 wraps to 0 in uint8,
+    the resulting 0 suppresses the row's own serial chain (object at x -> 1 at x + 1) and the voxel
+    keeps its initial code 255; the second pass only sees that object through the next rows, so
+    the voxel right of it ends at 2 instead of 1. Minimal reproducer: float32 (2, 4, 1), samples 1.0
+    at (0, 1, 0) and (1, 3, 0) (the second only widens the clip box), threshold 0.5, zero_order;
+    ray origin (1, 1, 0), direction (-1, 0, 0): fvt and octree hit voxel (0, 1, 0) at t = 0.5,
+    cd / cd_tabulated / cd_scaled miss. The uint8 label scene of the same mask is right."""
+    vol = np.zeros((2, 4, 1), np.float32)
+    vol[0, 1, 0] = vol[1, 3, 0] = 1.0
+    scene = cdray.Scene(vol, threshold=0.5)
+    for alg in S.ALGORITHMS:
+        h = scene.cast([[1.0, 1.0, 0.0]], [[-1.0, 0.0, 0.0]], algorithm=alg)
+        assert (bool(h.hit[0]), float(h.t[0]), h.voxel[0].tolist()) == (True, 0.5, [0, 1, 0]), (
+            f"{alg}: hit={h.hit[0]} t={h.t[0]} voxel={h.voxel[0].tolist()}")
+
+
+@pytest.mark.parametrize("storage", ["gray", "uint8", "uint16"])
+def test_stress_distance_never_overestimated(storage):
+    """The stored distance of a background voxel 6-adjacent to an object is 1: a ray from that
+    voxel's centre to the object's centre passes the two interiors only, and every algorithm hits
+    the object at t = 0.5 (|d| = 1). Random small masks of every density; a distance overestimated
+    anywhere next to an object makes the CD variants jump over it."""
+    rng = np.random.default_rng({"gray": 1, "uint8": 2, "uint16": 3}[storage])
+    bad = []
+    for trial in range(S.pick(500, 5000)):
+        shape = tuple(int(x) for x in rng.integers(1, 11, size=3))
+        mask = rng.random(shape) < rng.choice([0.02, 0.08, 0.3])
+        # empty leading rows / slices half of the time: the transform's passes start there
+        if rng.random() < 0.7:
+            mask[:, : int(rng.integers(0, shape[1])), :] = False
+            mask[:, :, : int(rng.integers(0, shape[2]))] = False
+        if not mask.any():
+            continue
+        if storage == "gray":
+            scene = cdray.Scene(np.where(mask, 7.0, -1.0).astype(np.float32), threshold=0.0)
+        else:
+            scene = cdray.Scene(mask.astype(np.uint16) * (3 if storage == "uint8" else 1000))
+        o, d, want = [], [], []
+        for v in np.argwhere(~mask):
+            for ax in range(3):
+                for sgn in (-1, 1):
+                    w = v.copy()
+                    w[ax] += sgn
+                    if 0 <= w[ax] < shape[ax] and mask[tuple(w)]:
+                        o.append(v.astype(float))
+                        dd = np.zeros(3)
+                        dd[ax] = sgn
+                        d.append(dd)
+                        want.append(w)
+        if not o:
+            continue
+        o, d, want = np.array(o), np.array(d), np.array(want)
+        for alg in S.ALGORITHMS:
+            h = scene.cast(o, d, algorithm=alg)
+            wrong = ~h.hit | (h.t != 0.5) | np.any(h.voxel != want, axis=1)
+            if wrong.any():
+                i = int(np.flatnonzero(wrong)[0])
+                bad.append(f"{alg}: mask {shape} objects {np.argwhere(mask).tolist()[:12]}: ray origin {o[i].tolist()} "
+                           f"direction {d[i].tolist()} -> hit={h.hit[i]} t={h.t[i]} voxel={h.voxel[i].tolist()}, "
+                           f"expected {want[i].tolist()} at t=0.5 ({int(wrong.sum())} such rays)")
+    assert not bad, f"{len(bad)} (algorithm, mask) pairs wrong; first:\n" + "\n".join(bad[:4])

@@ -8,7 +8,11 @@ labels beyond the encodable range, extreme spacings, camera and render arguments
 runs in child processes, one case at a time under a wall-clock limit (``hostile_cases.CASES``
 gives each case's limit; the huge-shape cases get a few seconds: rejecting a size needs no
 scan), so a segfault, an abort or a hang is reported as that case's failure and the rest still
-run. Long mode adds the slower huge-shape variants.
+run. Found by this suite and since fixed in the core: the label path scanned every element of a
+2**48-voxel zero-stride view before failing (a hang), ``labels=[2.5]`` was silently truncated, a
+complex affine was accepted with a ComplexWarning, ``t_min="0"`` was accepted, tiny directions
+returned hits with ``t = inf``. About 5 s (each hostile case that regresses into a hang costs its
+time limit).
 """
 
 from __future__ import annotations
@@ -26,16 +30,9 @@ import pytest
 
 import cdray
 import hostile_cases
-from stress_lib import LONG
 
 HERE = Path(__file__).resolve().parent
-FAST_SKIP_IN_CHILD = set() if LONG else {
-    # slow variants of the same defect as "huge zero-stride labels 2**48 voxels" (each one costs
-    # its full time limit while that defect stands); long mode runs them
-    "huge zero-stride labels 2**48 voxels, labels=[1]",
-    "huge zero-stride int32 labels 2**60 voxels",
-}
-NAMES = [n for n in hostile_cases.CASES if n not in FAST_SKIP_IN_CHILD]
+NAMES = list(hostile_cases.CASES)
 HUGE_TIMEOUT = 6.0  # seconds for a huge-shape case to be rejected
 
 

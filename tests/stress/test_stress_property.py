@@ -27,6 +27,7 @@ import pytest
 from hypothesis import example, given
 from hypothesis import strategies as st
 
+import cdray
 import stress_lib as S
 from reference import rays as ref_rays
 
@@ -83,3 +84,28 @@ PARAMS = dict(
 @example(seed=0, family="big", content="random", affine_kind="identity", density=0.02, extra=[])
 def test_stress_property(mode, seed, family, content, affine_kind, density, extra):
     check(mode, seed, family, content, affine_kind, density, extra)
+
+
+@pytest.mark.parametrize("mode", S.MODES)
+def test_stress_batch_and_threads_deterministic(mode):
+    """The same rays give bit-identical answers one by one, in one batch (per-worker step tables
+    rebuilt whenever the direction changes, repeated directions interleaved) and on any number of
+    threads."""
+    rng = np.random.default_rng(21)
+    from reference import cases
+
+    vol = cases.blob_labels(rng, (24, 22, 20), sigma=1.8)
+    scene = cdray.Scene(vol, mode=mode)
+    n = S.pick(3000, 30000)
+    o = rng.uniform(-5, 30, size=(n, 3))
+    d = rng.normal(size=(n, 3))
+    d[::3] = d[0]
+    d[1::7] = -d[0]
+    for alg in S.ALGORITHMS:
+        one = scene.cast(o, d, algorithm=alg, threads=1)
+        many = scene.cast(o, d, algorithm=alg)
+        for name in ("hit", "t", "position", "normal", "label", "voxel", "steps"):
+            assert np.array_equal(getattr(one, name), getattr(many, name), equal_nan=True), f"{alg}: {name}"
+        for i in range(0, n, max(1, n // 40)):
+            h = scene.cast(o[i:i + 1], d[i:i + 1], algorithm=alg)
+            assert np.array_equal(h.t, one.t[i:i + 1], equal_nan=True) and h.steps[0] == one.steps[i], (alg, i)
