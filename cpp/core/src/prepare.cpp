@@ -70,7 +70,7 @@ void encode(const SourceArray& src, T* out, T background, Code&& code, IndexBox&
                 for (index_t x = 0; x < d.nx; ++x) o[x] = code(row[x * sx]);
             }
     } else {
-        constexpr index_t B = 64;  // tile edge: B x B elements of S and T stay in L1
+        constexpr index_t B = 32;  // tile edge: B x B elements of S and T stay in L1
         const bool z_inner = std::abs(sz) <= std::abs(sy);  // tile x with the faster other axis
         const index_t na = z_inner ? d.nz : d.ny, nb = z_inner ? d.ny : d.nz;
         const index_t sa = z_inner ? sz : sy, sb = z_inner ? sy : sz;
