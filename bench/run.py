@@ -38,7 +38,10 @@ def main(argv=None) -> int:
         return 0
     flag = "--quick" if args.quick else "--full"
     env = dict(os.environ)
-    env["PYTHONPATH"] = os.pathsep.join([str(ROOT / "cpp" / "python")] + ([env["PYTHONPATH"]] if env.get("PYTHONPATH") else []))
+    # The dev module (tools/dev_build.sh puts _core*.so into cpp/python/cdray) when there is one,
+    # else the cdray installed for --python (as in tools/test.sh's venvs).
+    if list((ROOT / "cpp" / "python" / "cdray").glob("_core*.so")):
+        env["PYTHONPATH"] = os.pathsep.join([str(ROOT / "cpp" / "python")] + ([env["PYTHONPATH"]] if env.get("PYTHONPATH") else []))
     for v in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
         env.setdefault(v, "1")
     times = {}
@@ -102,6 +105,7 @@ def summary(quick: bool, times: dict, failed: list) -> None:
     for name in ("paper_phantoms", "error_vs_time", "scaling"):
         if (RESULTS / f"{name}{sfx}.md").exists():
             L.append(f"- [{name}{sfx}.md]({name}{sfx}.md), [{name}{sfx}.png]({name}{sfx}.png), [{name}{sfx}.json]({name}{sfx}.json)")
+    RESULTS.mkdir(parents=True, exist_ok=True)
     (RESULTS / f"summary{sfx}.md").write_text("\n".join(L) + "\n")
     print("\n".join(L))
 
