@@ -234,7 +234,6 @@ class Scene:
         origins = _float_rays(origins, "origins")
         directions = _float_rays(directions, "directions")
         t_min, t_max = _bound(t_min, "t_min"), _bound(t_max, "t_max")
-        self._check_t_range(origins, directions)
         if threads is not None and (not isinstance(threads, (int, np.integer)) or threads < 1):
             raise ValueError(f"threads must be a positive integer or None, got {threads!r}")
         out = self._core.cast(
@@ -295,33 +294,6 @@ class Scene:
         stats = dict(raw.pop("stats"))
         stats["prepare_seconds"] = self.prepare_seconds
         return RenderResult(width=camera.width, height=camera.height, colors=cols, stats=stats, **raw)
-
-    def _check_t_range(self, origins: np.ndarray, directions: np.ndarray) -> None:
-        """Refuse directions so short that the t of a hit could overflow float64.
-
-        Any hit lies in the array's world box, so t <= (largest distance from the origin to a box
-        corner) / |direction|; the bound is checked in logarithms so it cannot overflow itself.
-        """
-        if not len(origins):
-            return
-        idx = np.array([[i, j, k] for i in (-1.5, self.shape[0] + 0.5) for j in (-1.5, self.shape[1] + 0.5)
-                        for k in (-1.5, self.shape[2] + 0.5)])
-        corners = idx @ self._affine[:3, :3].T + self._affine[:3, 3]
-        o = np.asarray(origins, dtype=np.float64)
-        d = np.asarray(directions, dtype=np.float64)
-        if not (np.all(np.isfinite(o)) and np.all(np.isfinite(d))):
-            return  # the core names the bad ray
-        far = np.zeros(len(o))
-        for c in corners:
-            far = np.maximum(far, np.max(np.abs(o - c), axis=1))
-        dmax = np.max(np.abs(d), axis=1)
-        with np.errstate(divide="ignore"):
-            room = np.log2(np.maximum(far, 1e-300) * np.sqrt(3.0)) - np.log2(dmax)
-        bad = np.flatnonzero((dmax > 0) & (room > 1000.0))
-        if len(bad):
-            i = int(bad[0])
-            raise ValueError(f"directions[{i}] = {d[i].tolist()} is too short for its distance to the volume: "
-                             "the hit's t would overflow float64; scale the direction up")
 
     def __repr__(self) -> str:
         return (
