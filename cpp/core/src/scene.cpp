@@ -51,6 +51,28 @@ glm::dvec3 snap_direction(glm::dvec3 d) {
     return d;
 }
 
+// A world ray in index space, its direction scaled by a power of two m so that the largest
+// component is in [0.5, 1): exact, so t converts back without rounding (a start inside hits at
+// exactly t_min), and no product of tiny (even subnormal) components can underflow in the
+// traversal or the cubic. Index-space t = world t * m.
+struct IndexRay {
+    double m;
+    glm::dvec3 d1;     // the world direction / m
+    glm::dvec3 o_idx;  // origin in index space
+    glm::dvec3 d_idx;  // direction in index space (snapped, see snap_direction)
+};
+
+IndexRay index_ray(const glm::dmat4& inv, const glm::dmat3& lin_inv, const glm::dvec3& o, const glm::dvec3& d) {
+    int ex = 0;
+    std::frexp(std::max({std::abs(d.x), std::abs(d.y), std::abs(d.z)}), &ex);
+    IndexRay r;
+    r.m = std::ldexp(1.0, ex);
+    r.d1 = d / r.m;
+    r.o_idx = glm::dvec3(inv * glm::dvec4(o, 1.0));
+    r.d_idx = snap_direction(lin_inv * r.d1);
+    return r;
+}
+
 // Cells of the traversal domain and the clip box of possible 1-cells, in real grid cells.
 struct Domain {
     Cell N{0, 0, 0};
@@ -91,16 +113,12 @@ RayResult cast_ray(const Grid& g, const Domain& D, const glm::dmat4& inv, const 
                    const glm::dmat3& nmat, glm::dvec3 o, glm::dvec3 d, double t_min, double t_max,
                    Algorithm algo, double thr, Workspace ws, const Pyramid* pyramid, bool traverse) {
     RayResult res;
-    // Scale the direction by a power of two so its largest component is in [0.5, 1): exact, so t
-    // converts back without rounding (a start inside hits at exactly t_min), and no product of tiny
-    // (even subnormal) components can underflow in the traversal or the cubic.
-    int ex = 0;
-    std::frexp(std::max({std::abs(d.x), std::abs(d.y), std::abs(d.z)}), &ex);
-    const double m = std::ldexp(1.0, ex);
-    const glm::dvec3 d1 = d / m;
+    const IndexRay ir = index_ray(inv, lin_inv, o, d);
+    const double m = ir.m;
+    const glm::dvec3& d1 = ir.d1;
+    const glm::dvec3& o_idx = ir.o_idx;
+    const glm::dvec3& d_idx = ir.d_idx;
     const double t_lo = t_min * m, t_hi = t_max * m;
-    const glm::dvec3 o_idx = glm::dvec3(inv * glm::dvec4(o, 1.0));
-    const glm::dvec3 d_idx = snap_direction(lin_inv * d1);
     GridRay R;
     if (!setup_grid_ray(o_idx + glm::dvec3(D.shift), d_idx, D.N, D.lo, D.hi, t_lo, t_hi, R)) return res;
     if (!traverse) return res;
@@ -272,14 +290,10 @@ bool Caster::certify_miss(const glm::dvec3& origin, const glm::dvec3& direction,
                 D.lo[k] -= r;
                 D.hi[k] += r;
             }
-            int ex = 0;
-            std::frexp(std::max({std::abs(direction.x), std::abs(direction.y), std::abs(direction.z)}), &ex);
-            const double m = std::ldexp(1.0, ex);
-            const glm::dvec3 d1 = direction / m;
-            const glm::dvec3 o_idx = glm::dvec3(S.inverse_ * glm::dvec4(origin, 1.0));
-            const glm::dvec3 d_idx = snap_direction(glm::dmat3(S.inverse_) * d1);
+            const IndexRay ir = index_ray(S.inverse_, glm::dmat3(S.inverse_), origin, direction);
             GridRay R;
-            if (!setup_grid_ray(o_idx + glm::dvec3(D.shift), d_idx, D.N, D.lo, D.hi, t_min * m, t_max * m, R)) {
+            if (!setup_grid_ray(ir.o_idx + glm::dvec3(D.shift), ir.d_idx, D.N, D.lo, D.hi, t_min * ir.m,
+                                t_max * ir.m, R)) {
                 ok = true;  // the ray never comes within r of a 1-cell
                 return;
             }

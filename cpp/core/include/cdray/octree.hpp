@@ -118,7 +118,7 @@ bool traverse_octree(const GridRay& R, Visitor& visit, const Pyramid& P, const C
             next[k] = end;
             t[k] = (double(end) - R.o[k]) * R.inv[k];
         }
-        const int a = t[0] <= t[1] ? (t[0] <= t[2] ? 0 : 2) : (t[1] <= t[2] ? 1 : 2);
+        const int a = argmin3(t);
         const double t_next = t[a];
         for (int k = 0; k < 3; ++k) {
             if (k == a) continue;

@@ -165,6 +165,9 @@ inline void advance(index_t& G, double& p, double q) {
     p = q - double(f);
 }
 
+// Axis of the smallest of three values; ties go to the lower axis (x before y before z).
+inline int argmin3(const double v[3]) { return v[0] <= v[1] ? (v[0] <= v[2] ? 0 : 2) : (v[1] <= v[2] ? 1 : 2); }
+
 inline bool past_limit(const Cell& G, const GridRay& R) {
     return G[0] > R.lim[0] || G[1] > R.lim[1] || G[2] > R.lim[2];
 }
@@ -186,7 +189,7 @@ bool traverse_fvt(const GridRay& R, Visitor& visit, std::uint32_t& steps) {
         first = false;
         double t[3];
         for (int k = 0; k < 3; ++k) t[k] = R.r[k] > 0.0 ? (double(G[k]) + 1.0 - R.o[k]) * R.inv[k] : kInf;
-        const int a = t[0] <= t[1] ? (t[0] <= t[2] ? 0 : 2) : (t[1] <= t[2] ? 1 : 2);
+        const int a = argmin3(t);
         G[a] += 1;
         face = a;
     }
@@ -277,7 +280,7 @@ bool traverse_cd(const GridRay& R, Visitor& visit, Steps& st, std::uint32_t& ste
             // The first cell of a ray that starts inside: no entry face yet, compare exit times.
             double s[3];
             for (int k = 0; k < 3; ++k) s[k] = R.r[k] > 0.0 ? (double(n) - p[k]) * R.inv[k] : kInf;
-            change(s[0] <= s[1] ? (s[0] <= s[2] ? 0 : 2) : (s[1] <= s[2] ? 1 : 2), n);
+            change(argmin3(s), n);
             continue;
         }
         const int a = face, b = (a + 1) % 3, c = (a + 2) % 3;
@@ -346,7 +349,7 @@ bool traverse_cd_scaled(const GridRay& R, Visitor& visit, ScaledSteps& st, std::
             const int a = face, b = (a + 1) % 3, c = (a + 2) % 3;
             e = (s[a] <= s[b] && s[a] <= s[c]) ? a : (s[b] <= s[c] ? b : c);  // CD1's tie order
         } else {
-            e = s[0] <= s[1] ? (s[0] <= s[2] ? 0 : 2) : (s[1] <= s[2] ? 1 : 2);
+            e = argmin3(s);
         }
         const double se = s[e];
         for (int k = 0; k < 3; ++k) {
