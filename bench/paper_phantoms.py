@@ -7,7 +7,9 @@ volume is about the same for every N; SVR = 3 / r_N. Five fixed non-axis-aligned
 
 Pure traversal time = time(cast) - time(cast traverse=False), each the median over interleaved
 repeats of the five views, one thread, the calling thread's CPU time (the paper used user time;
-wall time is recorded too). Run with clip_to_objects=False (rays start at the array's boundary,
+wall time is recorded too). The timed casts ask for the outputs the numba walk below produces
+(hit, t, voxel, steps): the paper's traversal finds the first 1-voxel, nothing more. Run with
+clip_to_objects=False (rays start at the array's boundary,
 as in the paper) and with clipping on (cdray's default).
 
 Beside cdray's algorithms, the same rays walk bench/baselines/aw_numba.py, the textbook
@@ -47,6 +49,7 @@ except ImportError as e:  # reported in the results, never silently
     AW_MISSING = f"numba not importable ({e})"
 
 ALGOS = list(cdray.ALGORITHMS)  # fvt first: the baseline of every speedup
+TIMED_OUTPUTS = ("hit", "t", "voxel", "steps")  # what the numba walk returns (aw_numba.walk)
 LABEL = {
     "fvt": "FVT",
     "cd": "CD1 (cd)",
@@ -116,7 +119,7 @@ def run(quick: bool) -> dict:
             return [
                 (
                     lambda o=o, d=d, tm=tm: scene.cast(
-                        o, d, algo, t_max=tm, threads=1, clip_to_objects=clip, traverse=traverse
+                        o, d, algo, t_max=tm, threads=1, clip_to_objects=clip, traverse=traverse, outputs=TIMED_OUTPUTS
                     )
                 )
                 for o, d, tm in rays

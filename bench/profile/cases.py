@@ -4,6 +4,9 @@ cases.py traverse ALGO REPS [0|1]   paper phantom N=1, 5 views x 512^2, zero_ord
                                     traverse=1 (default) or 0 (stopped before traversal)
 cases.py render ALGO REPS MODE      128^3 sphere labels (r = 51.2), 5 views, 512^2, 1 thread
 cases.py prepare N REPS             Scene() of the N^3 N=4 sphere phantom (C order)
+cases.py cast ALGO REPS MODE        128^3 sphere labels, 5 views x 512^2 float32 pixel rays through
+                                    Scene.cast (outputs hit, t, normal, label), 1 thread: the
+                                    raw-ray path of bench/frame_vs_mesh.py
 """
 
 import sys
@@ -36,6 +39,22 @@ elif what == "render":
         for c in cams:
             st = sc.render(c, algo, outputs=("position", "normal"), threads=1).stats
     print(what, algo, mode, "cpu s per frame:", (time.thread_time() - t) / reps / len(cams), st)
+elif what == "cast":
+    import numpy as np
+
+    algo, reps, mode = sys.argv[2], int(sys.argv[3]), sys.argv[4]
+    v = cdray.phantoms.spheres((128,) * 3, ((63.5, 63.5, 63.5),), (51.2,))
+    sc = cdray.Scene(v, mode=mode)
+    rays = []
+    for d in VIEWS:
+        o, dd, tm = camera_rays(ortho_camera(v.shape, d))
+        rays.append((o.astype(np.float32), dd.astype(np.float32), tm))
+    outs = ("hit", "t", "normal", "label")
+    t = time.thread_time()
+    for _ in range(reps):
+        for o, d, tm in rays:
+            sc.cast(o, d, algo, t_max=tm, threads=1, outputs=outs)
+    print(what, algo, mode, "cpu ms per frame:", 1e3 * (time.thread_time() - t) / reps / len(rays))
 elif what == "prepare":
     n, reps = int(sys.argv[2]), int(sys.argv[3])
     vol, _ = phantom(4, n=n)

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Profile the core without touching cpp/: build HEAD's sources with -O3 -g (RelWithDebInfo, so
+# Profile the core without touching cpp/: build HEAD's sources (with uncommitted changes) with -O3 -g (RelWithDebInfo, so
 # pybind11 does not strip the module) into /tmp/cdray-prof, run a workload of cases.py under
 # `perf record -e cpu-clock` (software clock: this VM has no hardware counters) and print the
 # hottest symbols and, for one symbol, the source lines (addr2line over perf annotate).
@@ -15,7 +15,8 @@ PY="${CDRAY_PYTHON:-$ROOT/build/venv-cp311/bin/python}"
 OUT=/tmp/cdray-prof
 if [[ ! -f "$OUT/py/cdray/_core.built" ]]; then
   rm -rf "$OUT" && mkdir -p "$OUT/src"
-  git -C "$ROOT" archive HEAD | tar -x -C "$OUT/src"
+  # HEAD with the work tree's uncommitted changes (git stash create makes that commit, or nothing)
+  rev="$(git -C "$ROOT" stash create)"; git -C "$ROOT" archive "${rev:-HEAD}" | tar -x -C "$OUT/src"
   PATH="$(dirname "$PY"):$PATH" cmake -S "$OUT/src" -B "$OUT/build" -G Ninja -Dpybind11_DIR="$("$PY" -m pybind11 --cmakedir)" \
     -DPython_EXECUTABLE="$PY" -DCMAKE_BUILD_TYPE=RelWithDebInfo "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O3 -g -DNDEBUG" \
     -DCDRAY_MODULE_OUTPUT_DIR="$OUT/py/cdray" >"$OUT/configure.log"

@@ -14,6 +14,14 @@
 #else
 #define CDRAY_INLINE inline
 #endif
+// A loop the compiler must keep out of line (its registers are then its own, not the caller's).
+#if defined(__GNUC__) || defined(__clang__)
+#define CDRAY_NOINLINE __attribute__((noinline))
+#elif defined(_MSC_VER)
+#define CDRAY_NOINLINE __declspec(noinline)
+#else
+#define CDRAY_NOINLINE
+#endif
 
 namespace cdray {
 

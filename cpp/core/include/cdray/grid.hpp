@@ -92,7 +92,11 @@ struct LabelGrid {
     IndexBox objects;
 
     // The jump of the cell whose sample is at element off (0: a 1-cell, test it).
-    index_t jump(index_t off) const { return index_t(std::max(codes[off], T(L + 1)) - T(L + 1)); }
+    // (Written as a select so that `jump(off) == 0` compiles to one compare, code <= L + 1.)
+    index_t jump(index_t off) const {
+        const T c = codes[off];
+        return c > T(L + 1) ? index_t(c) - index_t(L + 1) : 0;
+    }
     bool is_object(index_t off) const { return codes[off] <= L; }
     std::int32_t label(index_t off) const {
         const T c = codes[off];
@@ -150,7 +154,10 @@ struct GrayGrid {
     Buffer<std::uint8_t> dist;
     IndexBox objects;
 
-    index_t jump(index_t off) const { return index_t(std::max(dist[off], std::uint8_t(1)) - 1); }
+    index_t jump(index_t off) const {
+        const std::uint8_t c = dist[off];
+        return c > 1 ? index_t(c) - 1 : 0;
+    }
     bool is_object(index_t off) const { return dist[off] == 0; }
     std::int32_t label(index_t off) const { return dist[off] == 0 ? 1 : 0; }
     std::size_t nbytes() const { return size_t(dist.size); }

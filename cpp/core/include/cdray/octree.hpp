@@ -69,7 +69,8 @@ struct Pyramid {
 
 // Hierarchical DDA over mirrored grid cells (visitor protocol of traverse.hpp).
 template <class Visitor>
-bool traverse_octree(const GridRay& R, Visitor& visit, const Pyramid& P, std::uint32_t& steps) {
+bool traverse_octree(const GridRay& R, Visitor& visit, const Pyramid& P, std::uint32_t& step_count) {
+    StepCount steps(step_count);
     Cell G = R.start;
     int face = R.face;
     bool first = true;

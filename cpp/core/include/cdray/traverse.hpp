@@ -23,6 +23,7 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <type_traits>
 #include <vector>
 
 #include "cdray/ray.hpp"
@@ -43,47 +44,72 @@ inline bool past_limit(const Cell& G, const GridRay& R) {
     return G[0] > R.lim[0] || G[1] > R.lim[1] || G[2] > R.lim[2];
 }
 
+// The step count of one walk, kept in a register and added to the caller's on every return (a
+// count in the caller's memory would be reloaded after every code load: a uint8 code may alias it).
+struct StepCount {
+    std::uint32_t& out;
+    std::uint32_t n = 0;
+    explicit StepCount(std::uint32_t& o) : out(o) {}
+    StepCount(const StepCount&) = delete;
+    StepCount& operator=(const StepCount&) = delete;
+    ~StepCount() { out += n; }
+    void operator++() { ++n; }
+};
+
+// Whether a visitor's jump() reads the cell (only the coherence witness's does): when it does
+// not, FVT builds the cell only for the cells it tests.
+template <class V, class = void>
+struct jump_reads_cell : std::false_type {};
+template <class V>
+struct jump_reads_cell<V, std::void_t<decltype(V::reads_cell)>> : std::bool_constant<V::reads_cell> {};
+
 // FVT, the incremental walk of Amanatides & Woo (Cleary & Wyvill's decision variables): one cell
 // per step, to the neighbour across the face the ray leaves through. The crossing parameters
 // t_next advance by t_delta = 1 / r, the cell offset by one signed stride; nothing is divided or
 // recomputed per step. Only the axis stepped can pass its limit, so one counter per axis ends the
 // walk.
 template <class Visitor>
-bool traverse_fvt(const GridRay& R, Visitor& visit, std::uint32_t& steps) {
-    Cell G = R.start;
+bool traverse_fvt(const GridRay& R, Visitor& visit, std::uint32_t& step_count) {
+    // The cell is kept only as the cells left per axis (G = lim - left): the loop's state is
+    // registers.
+    StepCount steps(step_count);
     index_t off = R.off;
     int face = R.face;
     bool first = true;
-    double tx = R.r[0] > 0.0 ? (double(G[0]) + 1.0 - R.o[0]) * R.inv[0] : kInf;
-    double ty = R.r[1] > 0.0 ? (double(G[1]) + 1.0 - R.o[1]) * R.inv[1] : kInf;
-    double tz = R.r[2] > 0.0 ? (double(G[2]) + 1.0 - R.o[2]) * R.inv[2] : kInf;
-    index_t left_x = R.lim[0] - G[0], left_y = R.lim[1] - G[1], left_z = R.lim[2] - G[2];
+    const double ix = R.inv[0], iy = R.inv[1], iz = R.inv[2];
+    const index_t sx = R.ss[0], sy = R.ss[1], sz = R.ss[2];
+    double tx = R.r[0] > 0.0 ? (double(R.start[0]) + 1.0 - R.o[0]) * ix : kInf;
+    double ty = R.r[1] > 0.0 ? (double(R.start[1]) + 1.0 - R.o[1]) * iy : kInf;
+    double tz = R.r[2] > 0.0 ? (double(R.start[2]) + 1.0 - R.o[2]) * iz : kInf;
+    index_t left_x = R.lim[0] - R.start[0], left_y = R.lim[1] - R.start[1], left_z = R.lim[2] - R.start[2];
     for (;;) {
         ++steps;
-        if (visit.jump(G, off) == 0) {
-            const int res = visit.test(G, off, face, first);
+        auto cell = [&] { return Cell{R.lim[0] - left_x, R.lim[1] - left_y, R.lim[2] - left_z}; };
+        if (visit.jump(jump_reads_cell<Visitor>::value ? cell() : Cell{}, off) == 0) {
+            const int res = visit.test(cell(), off, face, first);
             if (res <= 0) return res < 0;
         }
         first = false;
-        if (tx <= ty && tx <= tz) {
+        // Two compares per step; ties go to the lower axis (as argmin3).
+        int a;
+        if (tx <= ty)
+            a = tx <= tz ? 0 : 2;
+        else
+            a = ty <= tz ? 1 : 2;
+        if (a == 0) {
             if (left_x-- == 0) return false;
-            ++G[0];
-            off += R.ss[0];
-            tx += R.inv[0];
-            face = 0;
-        } else if (ty <= tz) {
+            off += sx;
+            tx += ix;
+        } else if (a == 1) {
             if (left_y-- == 0) return false;
-            ++G[1];
-            off += R.ss[1];
-            ty += R.inv[1];
-            face = 1;
+            off += sy;
+            ty += iy;
         } else {
             if (left_z-- == 0) return false;
-            ++G[2];
-            off += R.ss[2];
-            tz += R.inv[2];
-            face = 2;
+            off += sz;
+            tz += iz;
         }
+        face = a;
     }
 }
 
@@ -177,7 +203,8 @@ struct TabulatedSteps {
 // The step is written once per entry-face type with the axes fixed at compile time (the paper's
 // macroRegionStep(x, y, z, n) with permuted arguments), so the state stays in registers.
 template <class Visitor, class Steps>
-bool traverse_cd(const GridRay& R, Visitor& visit, Steps& st, std::uint32_t& steps) {
+bool traverse_cd(const GridRay& R, Visitor& visit, Steps& st, std::uint32_t& step_count) {
+    StepCount steps(step_count);
     st.set_direction(R);
     index_t G[3] = {R.start[0], R.start[1], R.start[2]};
     double p[3] = {R.p[0], R.p[1], R.p[2]};
@@ -276,7 +303,8 @@ struct ScaledSteps {
 // ray crossed the last k-plane. Exit times are n / r_k - p~_k with n / r_k from the table, so the
 // step needs no division.
 template <class Visitor>
-bool traverse_cd_scaled(const GridRay& R, Visitor& visit, ScaledSteps& st, std::uint32_t& steps) {
+bool traverse_cd_scaled(const GridRay& R, Visitor& visit, ScaledSteps& st, std::uint32_t& step_count) {
+    StepCount steps(step_count);
     st.set_direction(R);
     Cell G = R.start;
     index_t off = R.off;

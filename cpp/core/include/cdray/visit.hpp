@@ -235,6 +235,7 @@ struct WitnessVisitor {
     index_t r;
     bool failed = false;
     double t_fail = 0.0;  // entry parameter of the first cell not certified
+    static constexpr bool reads_cell = true;  // jump() reads the cell (traverse.hpp)
 
     index_t jump(const Cell& G, index_t) const {
         const Dims& D = g.layout.dims;
