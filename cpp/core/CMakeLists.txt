@@ -15,3 +15,8 @@ add_library(cdray_core STATIC ${CDRAY_CORE_SOURCES} ${CDRAY_CORE_HEADERS})
 target_include_directories(cdray_core PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/include")
 target_link_libraries(cdray_core PUBLIC glm::glm Threads::Threads)
 cdray_target_options(cdray_core)
+# The ray pre-passes (prepass.hpp) vectorise only if the compiler may evaluate both sides of a
+# select (a division by zero there is discarded): -fno-trapping-math, which changes no result.
+if(NOT MSVC)
+  set_source_files_properties("${CMAKE_CURRENT_SOURCE_DIR}/src/prepass.cpp" PROPERTIES COMPILE_OPTIONS "-fno-trapping-math")
+endif()

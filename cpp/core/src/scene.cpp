@@ -3,6 +3,7 @@
 #include <atomic>
 #include <cmath>
 #include <limits>
+#include <memory>
 #include <string>
 
 #include <glm/common.hpp>
@@ -14,8 +15,6 @@
 namespace cdray {
 
 namespace {
-
-constexpr std::size_t chunk = 256;  // rays per work item of Scene::cast
 
 // Every affine must map index space to world space invertibly, with an affine last row.
 void check_affine(const glm::dmat4& A) {
@@ -49,81 +48,23 @@ void check_affine(const glm::dmat4& A) {
 
 namespace {
 
-// t of a hit is at most sqrt(3) * (max-norm distance to the world box) / max|d|; 2^1000 keeps
-// every t below ~1e301 (a margin, not the exact overflow limit).
-CDRAY_INLINE bool t_fits(const double* o, const double* d, const dvec3& lo, const dvec3& hi) {
-    double far = 0.0, dmax = 0.0;
-    for (int k = 0; k < 3; ++k) {
-        far = std::max(far, std::max(std::abs(o[k] - lo[k]), std::abs(o[k] - hi[k])));
-        dmax = std::max(dmax, std::abs(d[k]));
-    }
-    return far * 1.7320508075688772 <= dmax * 0x1p1000;
-}
-
-}  // namespace
-
-namespace {
-
-// Whether rays [begin, end) are all good (no early exit, no branch per check: vectorisable).
-bool rays_ok(const RayBatch& rays, std::size_t begin, std::size_t end, const dvec3& lo, const dvec3& hi) {
-    bool bad = false;
-    for (std::size_t i = begin; i < end; ++i) {
-        const double* o = rays.origins + 3 * i;
-        const double* d = rays.directions + 3 * i;
-        const double t0 = rays.t_min_at(i), t1 = rays.t_max_at(i);
-        // x - x is 0 for finite x and NaN for inf / NaN.
-        const bool finite = (o[0] - o[0] == 0.0) & (o[1] - o[1] == 0.0) & (o[2] - o[2] == 0.0) & (d[0] - d[0] == 0.0) &
-                            (d[1] - d[1] == 0.0) & (d[2] - d[2] == 0.0);
-        const bool nonzero = (d[0] != 0.0) | (d[1] != 0.0) | (d[2] != 0.0);
-        const bool range = (t0 >= 0.0) & (t0 < kInf) & (t1 >= t0);
-        bad |= !(finite & nonzero & range & t_fits(o, d, lo, hi));
-    }
-    return !bad;
-}
-
-// Rays [begin, end) of a batch as a float64 batch of end - begin rays: a view for float64 input,
-// converted into ob / db (3 * (end - begin) each) for float32 input.
-RayBatch chunk_view(const RayBatch& rays, std::size_t begin, std::size_t end, double* ob, double* db) {
-    RayBatch v = rays;
-    v.n = end - begin;
-    v.t_min = rays.t_min ? rays.t_min + begin : nullptr;
-    v.t_max = rays.t_max ? rays.t_max + begin : nullptr;
-    v.origins_f = v.directions_f = nullptr;
-    if (rays.origins_f) {
-        const float* of = rays.origins_f + 3 * begin;
-        const float* df = rays.directions_f + 3 * begin;
-        for (std::size_t i = 0; i < 3 * v.n; ++i) {
-            ob[i] = double(of[i]);
-            db[i] = double(df[i]);
-        }
-        v.origins = ob;
-        v.directions = db;
-    } else {
-        v.origins = rays.origins + 3 * begin;
-        v.directions = rays.directions + 3 * begin;
-    }
-    return v;
-}
-
-// Throws InvalidArgument naming the first bad ray of [begin, end), if there is one (`first` is
-// the batch index of the view's ray 0).
-void name_bad_ray(const RayBatch& rays, std::size_t begin, std::size_t end, const dvec3& lo, const dvec3& hi,
-                  std::size_t first = 0) {
-    for (std::size_t k = begin; k < end; ++k) {
-        const std::size_t i = k + first;
-        const double* oi = rays.origins + 3 * k;
-        const double* di = rays.directions + 3 * k;
-        if (!(std::isfinite(oi[0]) && std::isfinite(oi[1]) && std::isfinite(oi[2])))
+// Throws InvalidArgument naming the first bad ray of the chunk, if there is one (`first` is the
+// batch index of the chunk's ray 0).
+void name_bad_ray(const RayChunk& c, const dvec3& lo, const dvec3& hi, std::size_t first) {
+    for (std::size_t j = 0; j < c.n; ++j) {
+        const std::size_t i = j + first;
+        const dvec3 o = c.origin(j), d = c.direction(j);
+        if (!(std::isfinite(o[0]) && std::isfinite(o[1]) && std::isfinite(o[2])))
             throw InvalidArgument("origins[" + std::to_string(i) + "] is not finite");
-        if (!(std::isfinite(di[0]) && std::isfinite(di[1]) && std::isfinite(di[2])))
+        if (!(std::isfinite(d[0]) && std::isfinite(d[1]) && std::isfinite(d[2])))
             throw InvalidArgument("directions[" + std::to_string(i) + "] is not finite");
-        if (di[0] == 0.0 && di[1] == 0.0 && di[2] == 0.0)
+        if (d[0] == 0.0 && d[1] == 0.0 && d[2] == 0.0)
             throw InvalidArgument("directions[" + std::to_string(i) + "] has zero length");
-        if (!t_fits(oi, di, lo, hi))
+        if (!t_fits(&o[0], &d[0], lo, hi))
             throw InvalidArgument("directions[" + std::to_string(i) +
                                   "] is too short for its distance to the volume: the hit's t would overflow "
                                   "float64; scale the direction up");
-        const double t0 = rays.t_min_at(k), t1 = rays.t_max_at(k);
+        const double t0 = c.t0[j], t1 = c.t1[j];
         if (!(t0 >= 0.0) || std::isinf(t0))
             throw InvalidArgument("t_min must be finite and >= 0, got " + std::to_string(t0) + " for ray " +
                                   std::to_string(i));
@@ -136,7 +77,11 @@ void name_bad_ray(const RayBatch& rays, std::size_t begin, std::size_t end, cons
 }  // namespace
 
 void validate_rays(const RayBatch& rays, const dvec3& lo, const dvec3& hi) {
-    if (!rays_ok(rays, 0, rays.n, lo, hi)) name_bad_ray(rays, 0, rays.n, lo, hi);
+    auto c = std::make_unique<RayChunk>();
+    for (std::size_t b = 0; b < rays.n; b += kChunk) {
+        load_chunk(rays, b, std::min(rays.n, b + kChunk), *c);
+        if (!chunk_ok(*c, lo, hi)) name_bad_ray(*c, lo, hi, b);
+    }
 }
 
 Scene::Scene(GridVariant grid, Mode mode, const glm::dmat4& affine) : grid_(std::move(grid)), mode_(mode) {
@@ -245,10 +190,10 @@ void Scene::cast(const RayBatch& rays, const CastOptions& opt, const HitBuffers&
             glm::dvec3 lo, hi;
             std::atomic<std::size_t>* first_bad;
             void operator()(std::size_t begin, std::size_t end) {
-                double ob[3 * chunk], db[3 * chunk];
-                const RayBatch v = chunk_view(*rays, begin, end, ob, db);
-                const std::size_t m = end - begin;
-                if (!rays_ok(v, 0, m, lo, hi)) {
+                RayChunk& c = *chunk_;
+                load_chunk(*rays, begin, end, c);
+                const std::size_t m = c.n;
+                if (!chunk_ok(c, lo, hi)) {
                     std::size_t cur = first_bad->load();
                     while (begin < cur && !first_bad->compare_exchange_weak(cur, begin)) {}
                     return;
@@ -256,40 +201,37 @@ void Scene::cast(const RayBatch& rays, const CastOptions& opt, const HitBuffers&
                 const double nan = std::numeric_limits<double>::quiet_NaN();
                 const HitBuffers& o = *out;
                 // A vectorised slab pre-pass: rays that cannot enter the clip box skip the set-up.
-                bool enters[chunk];
-                k.cull(v.origins, v.directions, v.t_min, v.t_max, v.t_min_scalar, v.t_max_scalar, m, enters);
+                bool enters[kChunk];
+                k.cull(c, enters);
                 const RayResult miss;
                 for (std::size_t j = 0; j < m; ++j) {
                     const std::size_t i = begin + j;
-                    const double* oi = v.origins + 3 * j;
-                    const double* di = v.directions + 3 * j;
-                    const RayResult r = enters[j]
-                                            ? k.cast(glm::dvec3(oi[0], oi[1], oi[2]), glm::dvec3(di[0], di[1], di[2]),
-                                                     v.t_min_at(j), v.t_max_at(j), want)
-                                            : miss;
+                    const RayResult r = enters[j] ? k.cast(c.origin(j), c.direction(j), c.t0[j], c.t1[j], want) : miss;
                     if (o.hit) o.hit[i] = r.hit;
                     if (o.t) o.t[i] = r.t;
                     if (o.label) o.label[i] = r.label;
                     if (o.steps) o.steps[i] = r.steps;
                     if (o.traversed) o.traversed[i] = r.traversed;
-                    for (int c = 0; c < 3; ++c) {
-                        if (o.position) o.position[3 * i + c] = r.hit ? r.position[c] : nan;
-                        if (o.normal) o.normal[3 * i + c] = r.hit ? r.normal[c] : nan;
-                        if (o.voxel) o.voxel[3 * i + c] = r.voxel[c];
+                    for (int q = 0; q < 3; ++q) {
+                        if (o.position) o.position[3 * i + q] = r.hit ? r.position[q] : nan;
+                        if (o.normal) o.normal[3 * i + q] = r.hit ? r.normal[q] : nan;
+                        if (o.voxel) o.voxel[3 * i + q] = r.voxel[q];
                     }
                 }
             }
+            std::unique_ptr<RayChunk> chunk_ = std::make_unique<RayChunk>();  // the worker's own (16 KiB)
         };
-        std::vector<Worker> workers(size_t(worker_count(opt.threads, rays.n, chunk)),
-                                    Worker{proto, &rays, &out, want, lo, hi, &first_bad});
-        run_parallel(workers, rays.n, chunk);
+        std::vector<Worker> workers;
+        workers.reserve(size_t(worker_count(opt.threads, rays.n, kChunk)));
+        for (int w = 0; w < worker_count(opt.threads, rays.n, kChunk); ++w)
+            workers.push_back(Worker{proto, &rays, &out, want, lo, hi, &first_bad});
+        run_parallel(workers, rays.n, kChunk);
     });
     const std::size_t bad = first_bad.load();
     if (bad < rays.n) {
-        const std::size_t end = std::min(rays.n, bad + chunk);
-        std::vector<double> ob(3 * chunk), db(3 * chunk);
-        const RayBatch v = chunk_view(rays, bad, end, ob.data(), db.data());
-        name_bad_ray(v, 0, end - bad, lo, hi, bad);
+        auto c = std::make_unique<RayChunk>();
+        load_chunk(rays, bad, std::min(rays.n, bad + kChunk), *c);
+        name_bad_ray(*c, lo, hi, bad);
     }
 }
 

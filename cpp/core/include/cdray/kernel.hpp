@@ -14,6 +14,7 @@
 #include <glm/mat4x4.hpp>
 
 #include "cdray/octree.hpp"
+#include "cdray/prepass.hpp"
 #include "cdray/ray.hpp"
 #include "cdray/smooth_visit.hpp"
 #include "cdray/traverse.hpp"
@@ -67,7 +68,14 @@ public:
           traverse_(traverse),
           band_(band),
           D_(make_domain(M, g.layout, g.objects, clip)),
-          box_(make_domain(M, g.layout, g.objects, true)) {}
+          box_(make_domain(M, g.layout, g.objects, true)) {
+        for (int k = 0; k < 3; ++k) {
+            cull_box_.lo[k] = double(D_.lo[k]) - D_.shift - 1e-6;
+            cull_box_.hi[k] = double(D_.hi[k]) + 1.0 - D_.shift + 1e-6;
+            cull_box_.none |= D_.lo[k] > D_.hi[k];
+        }
+        cull_box_.world_to_index = P.inverse;
+    }
 
     // The ray origin + t * direction over [t_min, t_max]. t_start > t_min (the render's leap)
     // starts the traversal at t_start instead: the caller certifies that the ray passes no 1-cell
@@ -120,40 +128,11 @@ public:
         return res;
     }
 
-    // Marks in `enters` which of rays [0, n) may enter the traversal domain's clip box (world
-    // arrays as in RayBatch, offset to the first ray): a slab test in index space, written so the
-    // compiler vectorises it, on the box grown by 1e-6 cells, so that it never drops a ray the
-    // exact set-up would keep (which rounds differently: scaled, snapped and mirrored). A cheap
-    // first pass over a batch: the rays it drops are misses without a set-up.
-    void cull(const double* origins, const double* directions, const double* t_min, const double* t_max,
-              double t_min_scalar, double t_max_scalar, std::size_t n, bool* enters) const {
-        double lo[3], hi[3];
-        bool none = false;
-        for (int k = 0; k < 3; ++k) {
-            lo[k] = double(D_.lo[k]) - D_.shift - 1e-6;
-            hi[k] = double(D_.hi[k]) + 1.0 - D_.shift + 1e-6;
-            none |= D_.lo[k] > D_.hi[k];
-        }
-        const glm::dmat4& W = P_.inverse;
-        for (std::size_t i = 0; i < n; ++i) {
-            const double* o = origins + 3 * i;
-            const double* d = directions + 3 * i;
-            double tn = t_min ? t_min[i] : t_min_scalar, tf = t_max ? t_max[i] : t_max_scalar;
-            bool in = true;
-            for (int k = 0; k < 3; ++k) {
-                const double oi = W[0][k] * o[0] + W[1][k] * o[1] + W[2][k] * o[2] + W[3][k];
-                const double di = W[0][k] * d[0] + W[1][k] * d[1] + W[2][k] * d[2];
-                const double inv = 1.0 / di;  // +-inf for di == 0, handled below
-                const double ta = (lo[k] - oi) * inv, tb = (hi[k] - oi) * inv;
-                const bool flat = di == 0.0;
-                const double near = flat ? -kInf : std::min(ta, tb), far = flat ? kInf : std::max(ta, tb);
-                in &= !flat | ((oi >= lo[k]) & (oi <= hi[k]));
-                tn = std::max(tn, near);
-                tf = std::min(tf, far);
-            }
-            enters[i] = in & !none & (tn <= tf + 1e-9 * (1.0 + std::abs(tf)));
-        }
-    }
+    // Marks in `enters` which rays of the chunk may enter the traversal domain's clip box: a
+    // slab test in index space (prepass.hpp) on the box grown by 1e-6 cells, so that it never
+    // drops a ray the exact set-up would keep (which rounds differently: scaled, snapped and
+    // mirrored). A cheap first pass over a batch: the rays it drops are misses without a set-up.
+    void cull(const RayChunk& c, bool* enters) const { cull_chunk(cull_box_, c, enters); }
 
     // Ray coherence (render.cpp): traverse the ray through the 1-cell box grown by r with jumps
     // shortened by r. `steps` counts the witness's steps.
@@ -210,6 +189,7 @@ private:
     const SmoothBand* band_;
     Domain D_;            // the traversal domain (clipped to the 1-cells or not)
     Domain box_;          // the 1-cell box, for witnesses
+    CullBox cull_box_;    // D_'s clip box grown by 1e-6 cells, for cull()
     DirectSteps direct_;  // CD1's ratios of the last direction
     TabulatedSteps tab_;
     ScaledSteps scaled_;
