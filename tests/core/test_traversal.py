@@ -54,6 +54,7 @@ ZERO_ORDER_CASES = [
     ("10x12x11-big-labels", "spacing", 6000),
     ("300x5x6-far-voxels", "identity", 3000),
     ("260x7x5-far-block", "rotation", 3000),
+    ("170x160x162-sparse", "shear", 2000),
 ]
 
 

@@ -66,14 +66,23 @@ struct GridLayout {
     }
 };
 
-// A buffer of trivially copyable elements that is not zero-filled on allocation (the encode
-// writes every element once).
+// Memory for a grid's array, not zero-filled (the encode writes every element once). On Linux an
+// array of 4 MiB or more is aligned to 2 MiB and advised to the kernel as huge pages: a ray's
+// steps land far apart in a large volume, and with 4 KiB pages nearly every step of a long walk
+// would also miss the TLB (a 32 MB volume spans 8192 pages). Whole 2 MiB pages are allocated, so
+// the array takes at most 2 MiB more than its elements.
+void* allocate_grid_memory(std::size_t bytes);
+void free_grid_memory(void* p);
+
 template <typename T>
 struct Buffer {
-    std::unique_ptr<T[]> data;
+    struct Free {
+        void operator()(T* p) const { free_grid_memory(p); }
+    };
+    std::unique_ptr<T[], Free> data;
     index_t size = 0;
     void allocate(index_t n) {
-        data.reset(new T[size_t(n)]);
+        data.reset(static_cast<T*>(allocate_grid_memory(size_t(n) * sizeof(T))));
         size = n;
     }
     T& operator[](index_t i) { return data[size_t(i)]; }
