@@ -2,8 +2,7 @@
 
 namespace cdray {
 
-#if (defined(__GNUC__) || defined(__clang__)) && defined(__x86_64__) && defined(__linux__) && \
-    !defined(CDRAY_NO_CLONES)
+#if (defined(__GNUC__) || defined(__clang__)) && defined(__x86_64__) && defined(__linux__) && !defined(CDRAY_NO_CLONES)
 #define CDRAY_CLONES __attribute__((target_clones("avx2", "default")))
 #else
 #define CDRAY_CLONES
@@ -42,7 +41,6 @@ void load_chunk(const RayBatch& rays, std::size_t begin, std::size_t end, RayChu
 // No early exit and no branch per check, so that the loop vectorises.
 CDRAY_CLONES bool chunk_ok(const RayChunk& c, const glm::dvec3& lo, const glm::dvec3& hi) {
     int bad = 0;
-    const double lx = lo.x, ly = lo.y, lz = lo.z, hx = hi.x, hy = hi.y, hz = hi.z;
     for (std::size_t j = 0; j < c.n; ++j) {
         const double ox = c.o[0][j], oy = c.o[1][j], oz = c.o[2][j];
         const double dx = c.d[0][j], dy = c.d[1][j], dz = c.d[2][j];
@@ -52,12 +50,8 @@ CDRAY_CLONES bool chunk_ok(const RayChunk& c, const glm::dvec3& lo, const glm::d
                             (dy - dy == 0.0) & (dz - dz == 0.0);
         const bool nonzero = (dx != 0.0) | (dy != 0.0) | (dz != 0.0);
         const bool range = (t0 >= 0.0) & (t0 < kInf) & (t1 >= t0);
-        // t_fits, written out on the coordinates.
-        const double far = std::max(std::max(std::max(std::abs(ox - lx), std::abs(ox - hx)),
-                                             std::max(std::abs(oy - ly), std::abs(oy - hy))),
-                                    std::max(std::abs(oz - lz), std::abs(oz - hz)));
-        const double dmax = std::max(std::max(std::abs(dx), std::abs(dy)), std::abs(dz));
-        const bool fits = far * 1.7320508075688772 <= dmax * 0x1p1000;
+        const double o[3] = {ox, oy, oz}, d[3] = {dx, dy, dz};
+        const bool fits = t_fits(o, d, lo, hi);
         bad |= int(!(finite & nonzero & range & fits));
     }
     return bad == 0;

@@ -234,7 +234,7 @@ struct WitnessVisitor {
     const Grid& g;
     index_t r;
     bool failed = false;
-    double t_fail = 0.0;  // entry parameter of the first cell not certified
+    double t_fail = 0.0;                      // entry parameter of the first cell not certified
     static constexpr bool reads_cell = true;  // jump() reads the cell (traverse.hpp)
 
     index_t jump(const Cell& G, index_t) const {
