@@ -15,10 +15,12 @@ void* allocate_grid_memory(std::size_t bytes) {
 #if defined(__linux__) && defined(MADV_HUGEPAGE)
     constexpr std::size_t huge = std::size_t(2) << 20;
     if (bytes >= 2 * huge) {
-        const std::size_t rounded = (bytes + huge - 1) / huge * huge;
         void* p = nullptr;
-        if (posix_memalign(&p, huge, rounded) != 0) throw std::bad_alloc();
-        madvise(p, rounded, MADV_HUGEPAGE);  // advice only: without transparent huge pages, 4 KiB pages
+        if (posix_memalign(&p, huge, bytes) != 0) throw std::bad_alloc();
+        // Advice only (without transparent huge pages, 4 KiB pages), and only for the whole 2 MiB
+        // pages inside the array: the tail keeps 4 KiB pages, so the array never takes more
+        // resident memory than its elements.
+        madvise(p, bytes / huge * huge, MADV_HUGEPAGE);
         return p;
     }
 #endif
