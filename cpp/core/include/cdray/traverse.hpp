@@ -9,6 +9,8 @@
 //                                                 -1: hit (the visitor holds it), 0: stop without
 //                                                 a hit (the cell starts past t1), 1: no surface
 //                                                 in this cell, go on one cell
+// jump() gets the real cell only from a visitor that declares `static constexpr bool reads_cell =
+// true` (the coherence witness); FVT passes the others an empty cell (jump_reads_cell below).
 // The cell's entry parameter is `entry_t(R, G, face, first)` (ray.hpp), computed by the visitor
 // only when it tests a cell, never on the hot path of empty cells. The visitor owns the surface
 // test and the distance look-up (visit.hpp); the traversal only steps.
