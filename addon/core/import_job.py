@@ -9,76 +9,33 @@ second: the readers report every 64 MiB, slice or chunk) and nothing is kept.
 
 from __future__ import annotations
 
-import threading
-import time
 from collections.abc import Callable
 
 from . import importing
+from .worker import WorkerJob
 
 
 class ImportCancelled(Exception):
     """The import was cancelled before it finished."""
 
 
-class ImportJob:
+class ImportJob(WorkerJob):
     """Read ``paths`` (each a file or folder) as ``kind`` with the read ``options``; ``run()`` here or
     ``start()`` a worker. ``fraction`` (0..1) and ``message`` may be read from any thread; ``log``
     gets a line per stage and about one a second."""
 
+    thread_name = "cdray-import"
+
     def __init__(self, paths, kind=None, unit_scale=None, options=None, *, log: Callable[[str], None] | None = None):
         if not paths:
             raise ValueError("no file or folder to import")
+        super().__init__(log)
         self.paths = [str(p) for p in paths]
         self.kind = kind
         self.unit_scale = importing.placement.DEFAULT_UNIT_SCALE if unit_scale is None else float(unit_scale)
         self.options = dict(options or {})
-        self.log = log
-        self.fraction = 0.0
-        self.message = "waiting"
         self.result: list | None = None
-        self.error: BaseException | None = None
         self.failed_path: str | None = None
-        self._cancel = threading.Event()
-        self._done = threading.Event()
-        self._thread: threading.Thread | None = None
-        self._last_log = 0.0
-
-    def cancel(self) -> None:
-        self._cancel.set()
-
-    @property
-    def cancelled(self) -> bool:
-        return self._cancel.is_set()
-
-    @property
-    def done(self) -> bool:
-        return self._done.is_set()
-
-    def start(self) -> ImportJob:
-        if self._thread is not None:
-            raise RuntimeError("the job was started already")
-        self._thread = threading.Thread(target=self._run_catching, name="cdray-import", daemon=True)
-        self._thread.start()
-        return self
-
-    def wait(self, timeout: float | None = None) -> bool:
-        if self._thread is None:
-            return self.done
-        self._thread.join(timeout)
-        return not self._thread.is_alive()
-
-    def _run_catching(self) -> None:
-        try:
-            self.run()
-        except BaseException as exc:  # handed to the main thread, which reports it
-            self.error = exc
-
-    def _say(self, text: str, force: bool = False) -> None:
-        self.message = text
-        now = time.monotonic()
-        if self.log is not None and (force or now - self._last_log >= 1.0):
-            self._last_log = now
-            self.log(text)
 
     def run(self) -> list:
         """Read every path; returns [importing.ImportedVolume]. Raises ``ImportCancelled`` or the

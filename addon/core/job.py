@@ -27,6 +27,7 @@ import numpy as np
 
 from . import buffers
 from . import source as _source
+from .worker import WorkerJob
 
 #: Prepared scenes kept per cache entry (each key: mode, threshold, labels, matrix).
 MAX_PREPARED_PER_VOLUME = 4
@@ -122,7 +123,7 @@ class JobResult:
         )
 
 
-class RenderJob:
+class RenderJob(WorkerJob):
     """Render ``tasks`` from ``camera``; ``run()`` in this thread or ``start()`` a worker.
 
     ``log``: called with a line of text at each stage and about every second while rendering
@@ -130,6 +131,8 @@ class RenderJob:
     thread at every progress report; returning False cancels. Read ``fraction`` / ``message``
     from any thread.
     """
+
+    thread_name = "cdray-cast"
 
     def __init__(
         self,
@@ -148,6 +151,7 @@ class RenderJob:
     ):
         if not tasks:
             raise ValueError("no volume to cast")
+        super().__init__(log)
         self.tasks = list(tasks)
         self.camera = camera
         self.algorithm = algorithm
@@ -155,60 +159,12 @@ class RenderJob:
         self.outputs = tuple(outputs)
         self.threads = threads
         self.progress_interval = float(progress_interval)
-        self.log = log
         self.on_progress = on_progress
         self.cache = cache
         self.pixel_colors = bool(pixel_colors)  # JobResult.color / volume_index (for point clouds)
-        self.fraction = 0.0
-        self.message = "waiting"
         self.result: JobResult | None = None
-        self.error: BaseException | None = None
-        self._cancel = threading.Event()
-        self._done = threading.Event()
-        self._thread: threading.Thread | None = None
-        self._last_log = 0.0
-
-    # --- control --------------------------------------------------------------------------
-    def cancel(self) -> None:
-        """Ask the job to stop: the render returns within about ``progress_interval`` seconds."""
-        self._cancel.set()
-
-    @property
-    def cancelled(self) -> bool:
-        return self._cancel.is_set()
-
-    @property
-    def done(self) -> bool:
-        return self._done.is_set()
-
-    def start(self) -> RenderJob:
-        """Run in a daemon worker thread; poll ``done`` (then ``result`` or ``error``)."""
-        if self._thread is not None:
-            raise RuntimeError("the job was started already")
-        self._thread = threading.Thread(target=self._run_catching, name="cdray-cast", daemon=True)
-        self._thread.start()
-        return self
-
-    def wait(self, timeout: float | None = None) -> bool:
-        """Wait for the worker (True when it ended)."""
-        if self._thread is None:
-            return self.done
-        self._thread.join(timeout)
-        return not self._thread.is_alive()
-
-    def _run_catching(self) -> None:
-        try:
-            self.run()
-        except BaseException as exc:  # handed to the main thread, which reports it
-            self.error = exc
 
     # --- the work -------------------------------------------------------------------------
-    def _say(self, text: str, force: bool = False) -> None:
-        self.message = text
-        now = time.monotonic()
-        if self.log is not None and (force or now - self._last_log >= 1.0):
-            self._last_log = now
-            self.log(text)
 
     def _check(self) -> None:
         if self._cancel.is_set():
