@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <limits>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -15,8 +16,8 @@ constexpr std::int64_t largest_cap() {
     return std::int64_t(std::numeric_limits<W>::max()) - 1;
 }
 
-// Work in W (unsigned, <= the output's width) and widen into out; W = the output's own unsigned
-// twin works in place.
+// Work in W (unsigned, <= the output's width); W = the output's own unsigned twin works in place,
+// a narrower W in a work array that the transform's last pass widens into out.
 template <typename W, typename T>
 void run_in(const std::uint8_t* mask, const Dims& dims, std::int64_t cap_d, T* out) {
     const index_t n = dims.count();
@@ -26,10 +27,9 @@ void run_in(const std::uint8_t* mask, const Dims& dims, std::int64_t cap_d, T* o
         for (index_t i = 0; i < n; ++i) codes[i] = mask[i] ? W(0) : cap;
         chessboard_transform<W>(codes, dims, W(0), cap);
     } else {
-        std::vector<W> codes(static_cast<size_t>(n));
+        const std::unique_ptr<W[]> codes(new W[static_cast<size_t>(n)]);  // no zeroing: filled next
         for (index_t i = 0; i < n; ++i) codes[i] = mask[i] ? W(0) : cap;
-        chessboard_transform<W>(codes.data(), dims, W(0), cap);
-        for (index_t i = 0; i < n; ++i) out[i] = T(codes[i]);
+        chessboard_transform<W, T>(codes.get(), dims, W(0), cap, out);
     }
 }
 

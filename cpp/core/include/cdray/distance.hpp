@@ -29,13 +29,15 @@ namespace cdray {
 
 namespace detail {
 
-// One pass (forward when dir = +1, backward when dir = -1) over an x-fastest array.
+// One pass (forward when dir = +1, backward when dir = -1) over an x-fastest array; when `copy` is
+// not null, every finished row is also written there (converted to O), in the same layout.
 // Each row is worked on in the distance domain (dist = max(code, L) - L, sources 0), where the
 // serial dependency along x is a two-operation chain (add one, take the minimum), then written
 // back: sources keep their label codes, the rest become L + dist. dist never exceeds cap - L, so
 // dist + 1 fits in T.
-template <typename T>
-void chamfer_pass(T* a, const Dims& dims, T L, T cap, int dir, std::vector<T>& v_buf, std::vector<T>& d_buf) {
+template <typename T, typename O = T>
+void chamfer_pass(T* a, const Dims& dims, T L, T cap, int dir, std::vector<T>& v_buf, std::vector<T>& d_buf,
+                  O* copy = nullptr) {
     const index_t nx = dims.nx, ny = dims.ny, nz = dims.nz;
     const index_t slice = nx * ny;
     const T dcap = T(cap - L);
@@ -85,6 +87,10 @@ void chamfer_pass(T* a, const Dims& dims, T L, T cap, int dir, std::vector<T>& v
                 const T dd = std::min(d[x], dcap);
                 row[x] = dd == 0 ? row[x] : T(L + dd);
             }
+            if (copy) {
+                O* __restrict c = copy + (z * slice + y * nx);
+                for (index_t x = 0; x < nx; ++x) c[x] = O(row[x]);
+            }
         }
     }
 }
@@ -92,15 +98,17 @@ void chamfer_pass(T* a, const Dims& dims, T L, T cap, int dir, std::vector<T>& v
 }  // namespace detail
 
 // In-place chessboard distance transform of an x-fastest code array (see the header comment).
-template <typename T>
-void chessboard_transform(T* a, const Dims& dims, T L, T cap) {
+// When `copy` is not null, the final codes are also written there as O (the last pass does it, so
+// a wider output costs no pass of its own).
+template <typename T, typename O = T>
+void chessboard_transform(T* a, const Dims& dims, T L, T cap, O* copy = nullptr) {
     if (dims.count() == 0) return;
     // The row pass adds one to distances up to cap - L: that must not wrap around in T.
     if (!(T(cap - L) < std::numeric_limits<T>::max()))
         throw InvalidArgument("chessboard_transform: cap - L must be below the largest value of the type");
     std::vector<T> v(static_cast<size_t>(dims.nx)), h(static_cast<size_t>(dims.nx));
     detail::chamfer_pass(a, dims, L, cap, +1, v, h);
-    detail::chamfer_pass(a, dims, L, cap, -1, v, h);
+    detail::chamfer_pass(a, dims, L, cap, -1, v, h, copy);
 }
 
 // Distance of every false voxel of an x-fastest mask to the nearest true voxel (0 on true
