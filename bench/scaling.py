@@ -152,7 +152,9 @@ def prepare_times(vol, repeats, kind="labels", threshold=None, affine=None) -> d
         ),
         "scipy_cdt": lambda: ndi.distance_transform_cdt(inv, metric="chessboard"),
     }
-    t = interleaved(fns, repeats, warmup=1 if vol.size <= 256**3 else 0, cpu=True)
+    # One untimed round at every size: the first large allocation of a process can wait for the
+    # kernel to compact memory into huge pages (seconds at 512^3, whoever allocates first).
+    t = interleaved(fns, repeats, warmup=1, cpu=True)
     # exactness check: cdray's transform equals scipy's
     a = cdray.chessboard_distance(mask)
     b = ndi.distance_transform_cdt(inv, metric="chessboard")
@@ -175,7 +177,7 @@ def prepare_times(vol, repeats, kind="labels", threshold=None, affine=None) -> d
             ),
         },
         max(2, repeats - 2),
-        warmup=0,
+        warmup=1,
         cpu=True,
     )
     out["cpu"]["cdray_scene_fortran_order"] = med(tf["scene_F@cpu"])
@@ -311,7 +313,7 @@ def run(quick: bool) -> dict:
     # 1. synthetic volumes: prepare, memory, render
     for n in sizes:
         vol, _ = phantom(4, n=n)
-        rep = 2 if n >= 512 else (3 if quick else 5)
+        rep = 3 if n >= 512 or quick else 5
         row = {"n": n, "voxels": vol.size, "label_bytes": vol.nbytes, "object_voxels": int(np.count_nonzero(vol))}
         row["prepare"] = prepare_times(vol, rep)
         row["memory"] = {m: memory_case(vol, m) for m in ("cdray_scene", "cdray_distance", "scipy_cdt")}
