@@ -204,19 +204,58 @@ struct TabulatedSteps {
 // CD1 / CD2: macro-region steps with the entry point p in the cell as the control variable.
 // The step is written once per entry-face type with the axes fixed at compile time (the paper's
 // macroRegionStep(x, y, z, n) with permuted arguments), so the state stays in registers.
-template <class Visitor, class Steps>
-bool traverse_cd(const GridRay& R, Visitor& visit, Steps& st, std::uint32_t& step_count) {
-    StepCount steps(step_count);
-    st.set_direction(R);
-    index_t G[3] = {R.start[0], R.start[1], R.start[2]};
-    double p[3] = {R.p[0], R.p[1], R.p[2]};
-    index_t off = R.off;
-    int face = R.face;
+// CdWalk is one walk's state between two steps: traverse_cd runs one walk to its end, and
+// Kernel::cast_rays keeps several walks in flight, a step of each in turn (their loads overlap).
+struct CdWalk {
+    index_t G[3];
+    double p[3];
+    index_t off;
+    int face;
     bool first = true;
+
+    explicit CdWalk(const GridRay& R)
+        : G{R.start[0], R.start[1], R.start[2]}, p{R.p[0], R.p[1], R.p[2]}, off(R.off), face(R.face) {}
+
+    // One step from the current cell: -1 on a hit (the visitor holds it), 0 when the walk ends
+    // without one, 1 to go on.
+    template <class Visitor, class Steps>
+    CDRAY_INLINE int step(const GridRay& R, Visitor& visit, Steps& st) {
+        index_t n = visit.jump(Cell{G[0], G[1], G[2]}, off);
+        if (n == 0) {
+            const int res = visit.test(Cell{G[0], G[1], G[2]}, off, face, first);
+            if (res <= 0) return res;
+            n = 1;
+        }
+        first = false;
+        switch (face) {
+            case 0:
+                face = from_face(std::integral_constant<int, 0>{}, R, st, n);
+                break;
+            case 1:
+                face = from_face(std::integral_constant<int, 1>{}, R, st, n);
+                break;
+            case 2:
+                face = from_face(std::integral_constant<int, 2>{}, R, st, n);
+                break;
+            default: {
+                // The first cell of a ray that starts inside: no entry face yet, compare exit times.
+                double s[3];
+                for (int k = 0; k < 3; ++k) s[k] = R.r[k] > 0.0 ? (double(n) - p[k]) * R.inv[k] : kInf;
+                const int e = argmin3(s);
+                face = e == 0 ? leave(std::integral_constant<int, 0>{}, R, st, n)
+                              : (e == 1 ? leave(std::integral_constant<int, 1>{}, R, st, n)
+                                        : leave(std::integral_constant<int, 2>{}, R, st, n));
+            }
+        }
+        return G[0] > R.lim[0] || G[1] > R.lim[1] || G[2] > R.lim[2] ? 0 : 1;
+    }
+
+private:
     // Leave the macro region through the face of axis e (s = n - p_e along e); the other two
     // axes move by s * r_k / r_e.
-    auto change = [&](auto E, index_t n) {
-        constexpr int e = decltype(E)::value, j = (e + 1) % 3, k = (e + 2) % 3;
+    template <class E, class Steps>
+    CDRAY_INLINE int leave(E, const GridRay& R, const Steps& st, index_t n) {
+        constexpr int e = E::value, j = (e + 1) % 3, k = (e + 2) % 3;
         const double s = double(n) - p[e];
         off += advance(G[j], p[j], p[j] + s * st.r(e, j)) * R.ss[j];
         off += advance(G[k], p[k], p[k] + s * st.r(e, k)) * R.ss[k];
@@ -224,10 +263,11 @@ bool traverse_cd(const GridRay& R, Visitor& visit, Steps& st, std::uint32_t& ste
         off += n * R.ss[e];
         p[e] = 0.0;
         return e;
-    };
+    }
     // From a cell entered through a face of axis a.
-    auto step = [&](auto A, index_t n) -> int {
-        constexpr int a = decltype(A)::value, b = (a + 1) % 3, c = (a + 2) % 3;
+    template <class A, class Steps>
+    CDRAY_INLINE int from_face(A, const GridRay& R, Steps& st, index_t n) {
+        constexpr int a = A::value, b = (a + 1) % 3, c = (a + 2) % 3;
         st.at(n);
         if (p[b] <= st.t(a, b) && p[c] <= st.t(a, c)) {
             // NoChangeMacroRegionStep: leave through the opposite face of the same type.
@@ -240,39 +280,20 @@ bool traverse_cd(const GridRay& R, Visitor& visit, Steps& st, std::uint32_t& ste
         // ChangeMacroRegionStep to b or c. The paper's test p_b >= t^c_b(n) + p_c r_b / r_c,
         // cross-multiplied so that a zero component cannot produce inf * 0.
         if ((double(n) - p[b]) * R.r[c] <= (double(n) - p[c]) * R.r[b])
-            return change(std::integral_constant<int, b>{}, n);
-        return change(std::integral_constant<int, c>{}, n);
-    };
+            return leave(std::integral_constant<int, b>{}, R, st, n);
+        return leave(std::integral_constant<int, c>{}, R, st, n);
+    }
+};
+
+template <class Visitor, class Steps>
+bool traverse_cd(const GridRay& R, Visitor& visit, Steps& st, std::uint32_t& step_count) {
+    StepCount steps(step_count);
+    st.set_direction(R);
+    CdWalk w(R);
     for (;;) {
         ++steps;
-        index_t n = visit.jump(Cell{G[0], G[1], G[2]}, off);
-        if (n == 0) {
-            const int res = visit.test(Cell{G[0], G[1], G[2]}, off, face, first);
-            if (res <= 0) return res < 0;
-            n = 1;
-        }
-        first = false;
-        switch (face) {
-            case 0:
-                face = step(std::integral_constant<int, 0>{}, n);
-                break;
-            case 1:
-                face = step(std::integral_constant<int, 1>{}, n);
-                break;
-            case 2:
-                face = step(std::integral_constant<int, 2>{}, n);
-                break;
-            default: {
-                // The first cell of a ray that starts inside: no entry face yet, compare exit times.
-                double s[3];
-                for (int k = 0; k < 3; ++k) s[k] = R.r[k] > 0.0 ? (double(n) - p[k]) * R.inv[k] : kInf;
-                const int e = argmin3(s);
-                face = e == 0 ? change(std::integral_constant<int, 0>{}, n)
-                              : (e == 1 ? change(std::integral_constant<int, 1>{}, n)
-                                        : change(std::integral_constant<int, 2>{}, n));
-            }
-        }
-        if (G[0] > R.lim[0] || G[1] > R.lim[1] || G[2] > R.lim[2]) return false;
+        const int res = w.step(R, visit, st);
+        if (res <= 0) return res < 0;
     }
 }
 
