@@ -203,10 +203,8 @@ void Scene::cast(const RayBatch& rays, const CastOptions& opt, const HitBuffers&
                 // A vectorised slab pre-pass: rays that cannot enter the clip box skip the set-up.
                 bool enters[kChunk];
                 k.cull(c, enters);
-                const RayResult miss;
-                for (std::size_t j = 0; j < m; ++j) {
+                auto put = [&](std::size_t j, const RayResult& r) {
                     const std::size_t i = begin + j;
-                    const RayResult r = enters[j] ? k.cast(c.origin(j), c.direction(j), c.t0[j], c.t1[j], want) : miss;
                     if (o.hit) o.hit[i] = r.hit;
                     if (o.t) o.t[i] = r.t;
                     if (o.label) o.label[i] = r.label;
@@ -217,7 +215,17 @@ void Scene::cast(const RayBatch& rays, const CastOptions& opt, const HitBuffers&
                         if (o.normal) o.normal[3 * i + q] = r.hit ? r.normal[q] : nan;
                         if (o.voxel) o.voxel[3 * i + q] = r.voxel[q];
                     }
-                }
+                };
+                const RayResult miss;
+                std::size_t j = 0;
+                auto next = [&](typename K::RayIn& in) {
+                    for (; j < m && !enters[j]; ++j) put(j, miss);
+                    if (j == m) return false;
+                    in = typename K::RayIn{c.origin(j), c.direction(j), c.t0[j], c.t1[j], 0.0, j};
+                    ++j;
+                    return true;
+                };
+                k.cast_many(next, put, want);
             }
             std::unique_ptr<RayChunk> chunk_ = std::make_unique<RayChunk>();  // the worker's own (16 KiB)
         };

@@ -23,6 +23,13 @@
 #define CDRAY_NOINLINE
 #endif
 
+// A hint to bring the cache line holding *p towards the core (no fault on any address).
+#if defined(__GNUC__) || defined(__clang__)
+#define CDRAY_PREFETCH(p) __builtin_prefetch(p)
+#else
+#define CDRAY_PREFETCH(p) ((void)0)
+#endif
+
 namespace cdray {
 
 using index_t = std::int64_t;  // voxel indices and linear offsets: volumes may exceed 2^31 voxels

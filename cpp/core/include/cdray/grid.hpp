@@ -107,6 +107,7 @@ struct LabelGrid {
         return c > T(L + 1) ? index_t(c) - index_t(L + 1) : 0;
     }
     bool is_object(index_t off) const { return codes[off] <= L; }
+    void prefetch(index_t off) const { CDRAY_PREFETCH(codes.begin() + off); }
     std::int32_t label(index_t off) const {
         const T c = codes[off];
         return c <= L ? std::int32_t(c) : 0;
@@ -168,6 +169,7 @@ struct GrayGrid {
         return c > 1 ? index_t(c) - 1 : 0;
     }
     bool is_object(index_t off) const { return dist[off] == 0; }
+    void prefetch(index_t off) const { CDRAY_PREFETCH(dist.begin() + off); }
     std::int32_t label(index_t off) const { return dist[off] == 0 ? 1 : 0; }
     std::size_t nbytes() const { return size_t(dist.size); }
     // Sample value with the outside-is-background rule.

@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cstdint>
+#include <optional>
 #include <type_traits>
 #include <variant>
 
@@ -77,55 +78,87 @@ public:
         cull_box_.world_to_index = P.inverse;
     }
 
-    // The ray origin + t * direction over [t_min, t_max]. t_start > t_min (the render's leap)
-    // starts the traversal at t_start instead: the caller certifies that the ray passes no 1-cell
-    // before it; if the cell at t_start is nevertheless a candidate (rounding at a face), the ray
-    // is traversed from t_min as if no leap had been asked for.
+    // One ray to cast: origin + t * direction over [t_min, t_max]. t_start > t_min (the render's
+    // leap) starts the traversal at t_start instead: the caller certifies that the ray passes no
+    // 1-cell before it; if the cell at t_start is nevertheless a candidate (rounding at a face),
+    // the ray is traversed from t_min as if no leap had been asked for. `id` is the caller's.
+    struct RayIn {
+        glm::dvec3 o{0.0}, d{0.0};
+        double t_min = 0.0, t_max = kInf, t_start = 0.0;
+        std::size_t id = 0;
+    };
+
     RayResult cast(const glm::dvec3& o, const glm::dvec3& d, double t_min, double t_max, const Want& want,
                    double t_start = 0.0) {
         RayResult res;
-        if (!dir_.matches(d)) dir_.set(P_.lin_inv, d);
-        const RayDirection& ir = dir_;
-        const double m = ir.m;
-        const dvec3 o_idx = index_origin(P_.inverse, o);
-        const dvec3 og = o_idx + dvec3(D_.shift);
         GridRay R;
-        if (t_start > t_min) {
-            if (!setup_grid_ray(og, ir, D_, t_start * m, t_max * m, R)) return res;
-            if (!traverse_) return res;
-            if (visitor_jump(R) == 0 && !setup_grid_ray(og, ir, D_, t_min * m, t_max * m, R)) return res;
-        } else {
-            if (!setup_grid_ray(og, ir, D_, t_min * m, t_max * m, R)) return res;
-            if (!traverse_) return res;
-        }
-        auto finish = [&](const CellHit& h, bool found) {
-            if (want.traversed) res.traversed = glm::length(ir.d_idx) * ((found ? h.t : R.t1) - R.t0);
-            if (!found) return;
-            res.hit = true;
-            res.t = std::clamp(h.t / m, t_min, t_max);  // (exact but for rounding of the clip)
-            res.label = h.label;
-            res.voxel = h.cell;
-            if (want.position) res.position = o + h.t * ir.d1;
-            if (want.normal) {
-                const glm::dvec3 n = h.inside ? -ir.d1 : P_.nmat * h.normal;
-                const double len = glm::length(n);
-                res.normal = len > 0.0 ? n / len : -ir.d1 / glm::length(ir.d1);
-            }
-        };
-        if constexpr (M == Mode::ZeroOrder) {
-            ZeroOrderVisitor<Grid> v{R, g_};
-            const bool found = run(R, v, res.steps);
-            finish(v.hit, found);
-        } else if constexpr (M == Mode::Smooth) {
-            SmoothVisitor<Grid> v{R, g_, *band_, o_idx, ir.d_idx};
-            const bool found = run(R, v, res.steps);
-            finish(v.hit, found);
-        } else {
-            TrilinearVisitor<Grid, M == Mode::TrilinearCenter> v{R, g_, o_idx, ir.d_idx, thr_};
-            const bool found = run(R, v, res.steps);
-            finish(v.hit, found);
-        }
+        dvec3 o_idx;
+        Frame fr;
+        if (!begin(RayIn{o, d, t_min, t_max, t_start, 0}, R, o_idx, fr)) return res;
+        Visitor v = visitor(R, o_idx, fr.d_idx);
+        const bool found = run(R, v, res.steps);
+        finish(v.hit, found, R, fr, want, res);
         return res;
+    }
+
+    // Casts every ray next(in) hands out (it returns false when there are no more) and gives each
+    // answer to done(id, result), in any order. The CD walks of kFlight rays are in flight at once,
+    // one step of each in turn: a step's grid load waits on memory when the volume is larger than
+    // the cache, and the loads of independent rays then overlap (each walk prefetches its next
+    // cell). Every ray's arithmetic is cast()'s, so the answers are the same; the other
+    // algorithms cast one ray after the other.
+    template <class Next, class Done>
+    void cast_many(Next&& next, Done&& done, const Want& want) {
+        RayIn in;
+        if constexpr (A != Algorithm::CD) {
+            while (next(in)) done(in.id, cast(in.o, in.d, in.t_min, in.t_max, want, in.t_start));
+        } else {
+            struct Flight {
+                GridRay R;
+                Frame fr;
+                std::optional<Visitor> v;
+                CdWalk w;
+                DirectSteps st;
+                RayResult res;
+                std::size_t id = 0;
+            };
+            Flight f[kFlight];
+            // Fills slot s with the next ray that needs a walk (the others are answered at once).
+            auto load = [&](Flight& s) {
+                while (next(in)) {
+                    s.res = RayResult{};
+                    s.id = in.id;
+                    dvec3 o_idx;
+                    if (!begin(in, s.R, o_idx, s.fr)) {
+                        done(s.id, s.res);
+                        continue;
+                    }
+                    s.v.emplace(visitor(s.R, o_idx, s.fr.d_idx));
+                    s.st.set_direction(s.R);
+                    s.w = CdWalk(s.R);
+                    g_.prefetch(s.R.off);
+                    return true;
+                }
+                return false;
+            };
+            bool live[kFlight];
+            int n_live = 0;
+            for (int k = 0; k < kFlight; ++k) n_live += (live[k] = load(f[k])) ? 1 : 0;
+            while (n_live > 0)
+                for (int k = 0; k < kFlight; ++k) {
+                    if (!live[k]) continue;
+                    Flight& s = f[k];
+                    ++s.res.steps;
+                    const int r = s.w.step(s.R, *s.v, s.st);
+                    if (r > 0) {
+                        g_.prefetch(s.w.off);
+                        continue;
+                    }
+                    finish(s.v->hit, r < 0, s.R, s.fr, want, s.res);
+                    done(s.id, s.res);
+                    if (!(live[k] = load(s))) --n_live;
+                }
+        }
     }
 
     // Marks in `enters` which rays of the chunk may enter the traversal domain's clip box: a
@@ -163,6 +196,61 @@ public:
     }
 
 private:
+    static constexpr int kFlight = 8;  // CD walks in flight in cast_many
+
+    using Visitor = std::conditional_t<
+        M == Mode::ZeroOrder, ZeroOrderVisitor<Grid>,
+        std::conditional_t<M == Mode::Smooth, SmoothVisitor<Grid>, TrilinearVisitor<Grid, M == Mode::TrilinearCenter>>>;
+
+    // What finish() needs of a ray once its walk is over (the direction cache has moved on then).
+    struct Frame {
+        glm::dvec3 o{0.0}, d1{0.0};
+        dvec3 d_idx{0.0};
+        double m = 1.0, t_min = 0.0, t_max = kInf;
+    };
+
+    // The set-up of one ray: false when it needs no walk (its answer is then the empty result).
+    bool begin(const RayIn& in, GridRay& R, dvec3& o_idx, Frame& fr) {
+        if (!dir_.matches(in.d)) dir_.set(P_.lin_inv, in.d);
+        const RayDirection& ir = dir_;
+        const double m = ir.m;
+        fr = Frame{in.o, ir.d1, ir.d_idx, m, in.t_min, in.t_max};
+        o_idx = index_origin(P_.inverse, in.o);
+        const dvec3 og = o_idx + dvec3(D_.shift);
+        if (in.t_start > in.t_min) {
+            if (!setup_grid_ray(og, ir, D_, in.t_start * m, in.t_max * m, R)) return false;
+            if (!traverse_) return false;
+            return visitor_jump(R) != 0 || setup_grid_ray(og, ir, D_, in.t_min * m, in.t_max * m, R);
+        }
+        return setup_grid_ray(og, ir, D_, in.t_min * m, in.t_max * m, R) && traverse_;
+    }
+
+    Visitor visitor(const GridRay& R, const dvec3& o_idx, const dvec3& d_idx) const {
+        if constexpr (M == Mode::ZeroOrder)
+            return Visitor{R, g_};
+        else if constexpr (M == Mode::Smooth)
+            return Visitor{R, g_, *band_, o_idx, d_idx};
+        else
+            return Visitor{R, g_, o_idx, d_idx, thr_};
+    }
+
+    // The world-space answer from the walk's cell hit (found: whether there is one).
+    void finish(const CellHit& h, bool found, const GridRay& R, const Frame& fr, const Want& want,
+                RayResult& res) const {
+        if (want.traversed) res.traversed = glm::length(fr.d_idx) * ((found ? h.t : R.t1) - R.t0);
+        if (!found) return;
+        res.hit = true;
+        res.t = std::clamp(h.t / fr.m, fr.t_min, fr.t_max);  // (exact but for rounding of the clip)
+        res.label = h.label;
+        res.voxel = h.cell;
+        if (want.position) res.position = fr.o + h.t * fr.d1;
+        if (want.normal) {
+            const glm::dvec3 n = h.inside ? -fr.d1 : P_.nmat * h.normal;
+            const double len = glm::length(n);
+            res.normal = len > 0.0 ? n / len : -fr.d1 / glm::length(fr.d1);
+        }
+    }
+
     template <class V>
     bool run(const GridRay& R, V& v, std::uint32_t& steps) {
         if constexpr (A == Algorithm::FVT) {

@@ -207,12 +207,13 @@ struct TabulatedSteps {
 // CdWalk is one walk's state between two steps: traverse_cd runs one walk to its end, and
 // Kernel::cast_rays keeps several walks in flight, a step of each in turn (their loads overlap).
 struct CdWalk {
-    index_t G[3];
-    double p[3];
-    index_t off;
-    int face;
+    index_t G[3]{};
+    double p[3]{};
+    index_t off = 0;
+    int face = -1;
     bool first = true;
 
+    CdWalk() = default;
     explicit CdWalk(const GridRay& R)
         : G{R.start[0], R.start[1], R.start[2]}, p{R.p[0], R.p[1], R.p[2]}, off(R.off), face(R.face) {}
 
