@@ -1,6 +1,7 @@
 """A batch's answers are each ray's own: Scene.cast keeps several CD walks in flight at once
-(kernel.hpp, cast_many), so a ray's neighbours in the batch must not change its answer. The
-reference is the same ray cast alone (a batch of one has one walk in flight)."""
+(kernel.hpp, cast_many: in zero_order, and in every mode on a grid of more than 8 MiB), so a ray's
+neighbours in the batch must not change its answer. The reference is the same ray cast alone (a
+batch of one has one walk in flight)."""
 
 from __future__ import annotations
 
@@ -11,12 +12,13 @@ import cdray
 from cdray import CAST_OUTPUTS
 
 
-def _volume(seed: int) -> np.ndarray:
+def _volume(seed: int, scale: int) -> np.ndarray:
     rng = np.random.default_rng(seed)
-    v = np.zeros((23, 17, 19), dtype=np.uint8)
+    shape = np.array((23, 17, 19)) * scale
+    v = np.zeros(shape, dtype=np.uint8)
     for _ in range(9):  # labelled boxes of several sizes: long empty runs and short ones
-        lo = rng.integers(0, (20, 14, 16))
-        hi = lo + rng.integers(1, 6, size=3)
+        lo = rng.integers(0, shape - 3 * scale)
+        hi = lo + rng.integers(1, 6 * scale, size=3)
         v[lo[0] : hi[0], lo[1] : hi[1], lo[2] : hi[2]] = rng.integers(1, 4)
     return v
 
@@ -26,9 +28,10 @@ def _rays(shape, n: int, seed: int):
     volume, axis-parallel ones, and per-ray t ranges."""
     rng = np.random.default_rng(seed)
     c = np.array(shape, float) / 2
-    o = c + rng.normal(size=(n, 3)) * 30.0
+    size = max(shape)
+    o = c + rng.normal(size=(n, 3)) * 1.3 * size
     o[: n // 4] = rng.uniform(0, 1, size=(n // 4, 3)) * shape  # inside
-    target = c + rng.normal(size=(n, 3)) * 8.0
+    target = c + rng.normal(size=(n, 3)) * 0.35 * size
     d = target - o
     d[n // 4 : n // 4 + 20] = rng.normal(size=(20, 3))  # many of these miss
     axis = rng.integers(0, 3, size=n // 8)
@@ -48,8 +51,9 @@ def _same(a, b, what):
 
 @pytest.mark.parametrize("mode", ["zero_order", "trilinear_vertex", "trilinear_center", "smooth"])
 @pytest.mark.parametrize("threads", [1, 2])
-def test_batch_answers_equal_single_ray_answers(mode, threads):
-    vol = _volume(7)
+@pytest.mark.parametrize("scale", [1, 11])  # 11: 9.6e6 voxels, a grid larger than 8 MiB
+def test_batch_answers_equal_single_ray_answers(mode, threads, scale):
+    vol = _volume(7, scale)
     affine = np.diag([0.7, 1.3, 1.0, 1.0])
     affine[:3, 3] = (-3.0, 2.0, 0.5)
     sc = cdray.Scene(vol, affine=affine, mode=mode)
@@ -59,7 +63,7 @@ def test_batch_answers_equal_single_ray_answers(mode, threads):
     d = d @ affine[:3, :3].T
     for algo in ("cd", "fvt"):
         batch = sc.cast(o, d, algo, t_min=t0, t_max=t1, threads=threads, outputs=CAST_OUTPUTS)
-        assert batch.hit.any() and not batch.hit.all()
+        assert 0.1 < batch.hit.mean() < 0.9
         for i in range(n):
             one = sc.cast(o[i : i + 1], d[i : i + 1], algo, t_min=t0[i], t_max=t1[i], threads=1, outputs=CAST_OUTPUTS)
             for f in CAST_OUTPUTS:

@@ -29,6 +29,7 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <vector>
 
 #include <glm/geometric.hpp>
 
@@ -124,8 +125,7 @@ public:
 private:
     void tile(int c0, int r0, int c1, int r1) {
         if (plan_.block == 0) {
-            for (int row = r0; row < r1; ++row)
-                for (int col = c0; col < c1; ++col) pixel(col, row, 0.0);
+            pixels(c0, r0, c1, r1, 0.0);
             return;
         }
         const int B = plan_.block;
@@ -155,8 +155,7 @@ private:
                     block(cc, rr, std::min(cc + half, c1), std::min(rr + half, r1), half, level + 1, t_w);
             return;
         }
-        for (int row = r0; row < r1; ++row)
-            for (int col = c0; col < c1; ++col) pixel(col, row, t_w);
+        pixels(c0, r0, c1, r1, t_w);
     }
 
     std::uint64_t rays_per_pixel() const {
@@ -164,15 +163,19 @@ private:
         return (need_center_ ? 1 : 0) + s;
     }
 
+    void count(const RayResult& r, double t_start) {
+        ++stats.rays_cast;
+        if (t_start > 0.0) ++stats.rays_leapt;
+        stats.steps += r.steps;
+        if (!r.hit && r.steps == 0) ++stats.rays_culled;
+    }
+
     RayResult trace(double px, double py, double t_w, glm::dvec3& dir) {
         const CameraRay cr = cam_.ray(px, py);
         dir = cr.direction;
         const double t_start = leap_start(t_w);
         RayResult r = k_.cast(cr.origin, cr.direction, 0.0, t_max_, want_, t_start);
-        ++stats.rays_cast;
-        if (t_start > 0.0) ++stats.rays_leapt;
-        stats.steps += r.steps;
-        if (!r.hit && r.steps == 0) ++stats.rays_culled;
+        count(r, t_start);
         return r;
     }
 
@@ -190,29 +193,53 @@ private:
         rgba[3] = 1.0f;
     }
 
-    void pixel(int col, int row, double t_w) {
-        const size_t idx = size_t(row) * size_t(W_) + size_t(col);
+    // The pixels [c0, c1) x [r0, r1), every ray of which passes no 1-cell before t_w: their
+    // centre rays go through the kernel together (several walks in flight), the n x n samples of
+    // a supersampled shading one pixel after the other.
+    void pixels(int c0, int r0, int c1, int r1, double t_w) {
+        const int w = c1 - c0;
+        const std::size_t count_px = std::size_t(w) * std::size_t(r1 - r0);
         if (need_center_) {
-            glm::dvec3 dir;
-            const RayResult r = trace(col + 0.5, row + 0.5, t_w, dir);
-            write(idx, r);
-            if (req_.shaded && req_.samples == 1) shade(r, dir, out_.shaded + 4 * idx);
+            const double t_start = leap_start(t_w);
+            if (dirs_.size() < count_px) dirs_.resize(count_px);
+            std::size_t j = 0;
+            auto next = [&](typename K::RayIn& in) {
+                if (j == count_px) return false;
+                const CameraRay cr = cam_.ray(c0 + int(j % std::size_t(w)) + 0.5, r0 + int(j / std::size_t(w)) + 0.5);
+                dirs_[j] = cr.direction;
+                in = typename K::RayIn{cr.origin, cr.direction, 0.0, t_max_, t_start, j};
+                ++j;
+                return true;
+            };
+            auto done = [&](std::size_t q, const RayResult& r) {
+                const size_t idx = pixel_index(c0 + int(q % std::size_t(w)), r0 + int(q / std::size_t(w)));
+                count(r, t_start);
+                write(idx, r);
+                if (req_.shaded && req_.samples == 1) shade(r, dirs_[q], out_.shaded + 4 * idx);
+            };
+            k_.cast_many(next, done, want_);
         }
         if (req_.shaded && req_.samples > 1) {
             const int n = req_.samples;
-            float acc[4] = {0, 0, 0, 0};
-            for (int s = 0; s < n * n; ++s) {
-                const glm::dvec2 q = cam_.sample_position(col, row, s, n, req_.jitter, req_.seed);
-                glm::dvec3 dir;
-                const RayResult r = trace(q.x, q.y, t_w, dir);
-                float rgba[4];
-                shade(r, dir, rgba);
-                for (int c = 0; c < 4; ++c) acc[c] += rgba[c];
-            }
-            for (int c = 0; c < 4; ++c) out_.shaded[4 * idx + size_t(c)] = acc[c] / float(n * n);
+            for (int row = r0; row < r1; ++row)
+                for (int col = c0; col < c1; ++col) {
+                    float acc[4] = {0, 0, 0, 0};
+                    for (int s = 0; s < n * n; ++s) {
+                        const glm::dvec2 q = cam_.sample_position(col, row, s, n, req_.jitter, req_.seed);
+                        glm::dvec3 dir;
+                        const RayResult r = trace(q.x, q.y, t_w, dir);
+                        float rgba[4];
+                        shade(r, dir, rgba);
+                        for (int c = 0; c < 4; ++c) acc[c] += rgba[c];
+                    }
+                    const size_t idx = pixel_index(col, row);
+                    for (int c = 0; c < 4; ++c) out_.shaded[4 * idx + size_t(c)] = acc[c] / float(n * n);
+                }
         }
-        ++stats.pixels;
+        stats.pixels += count_px;
     }
+
+    size_t pixel_index(int col, int row) const { return size_t(row) * size_t(W_) + size_t(col); }
 
     void write(size_t idx, const RayResult& r) {
         const float nan = std::numeric_limits<float>::quiet_NaN();
@@ -253,6 +280,7 @@ private:
     double t_max_;
     bool need_center_;
     Want want_;
+    std::vector<glm::dvec3> dirs_;  // the centre rays' directions of the pixels in flight (shading)
 };
 
 void merge(RenderStats& a, const RenderStats& b) {

@@ -5,6 +5,7 @@
 #pragma once
 
 #include <algorithm>
+#include <array>
 #include <cstdint>
 #include <optional>
 #include <type_traits>
@@ -102,10 +103,10 @@ public:
     }
 
     // Casts every ray next(in) hands out (it returns false when there are no more) and gives each
-    // answer to done(id, result), in any order. The CD walks of kFlight rays are in flight at once,
-    // one step of each in turn: a step's grid load waits on memory when the volume is larger than
-    // the cache, and the loads of independent rays then overlap (each walk prefetches its next
-    // cell). Every ray's arithmetic is cast()'s, so the answers are the same; the other
+    // answer to done(id, result), in any order. The CD walks of up to kFlight rays are in flight at
+    // once, one step of each in turn: a step's grid load waits on memory when the volume is larger
+    // than the cache, and the loads of independent rays then overlap (each walk prefetches its
+    // next cell). Every ray's arithmetic is cast()'s, so the answers are the same; the other
     // algorithms cast one ray after the other.
     template <class Next, class Done>
     void cast_many(Next&& next, Done&& done, const Want& want) {
@@ -113,16 +114,7 @@ public:
         if constexpr (A != Algorithm::CD) {
             while (next(in)) done(in.id, cast(in.o, in.d, in.t_min, in.t_max, want, in.t_start));
         } else {
-            struct Flight {
-                GridRay R;
-                Frame fr;
-                std::optional<Visitor> v;
-                CdWalk w;
-                DirectSteps st;
-                RayResult res;
-                std::size_t id = 0;
-            };
-            Flight f[kFlight];
+            Flight* f = flights_in_.data();
             // Fills slot s with the next ray that needs a walk (the others are answered at once).
             auto load = [&](Flight& s) {
                 while (next(in)) {
@@ -143,9 +135,9 @@ public:
             };
             bool live[kFlight];
             int n_live = 0;
-            for (int k = 0; k < kFlight; ++k) n_live += (live[k] = load(f[k])) ? 1 : 0;
+            for (int k = 0; k < flights_; ++k) n_live += (live[k] = load(f[k])) ? 1 : 0;
             while (n_live > 0)
-                for (int k = 0; k < kFlight; ++k) {
+                for (int k = 0; k < flights_; ++k) {
                     if (!live[k]) continue;
                     Flight& s = f[k];
                     ++s.res.steps;
@@ -197,6 +189,14 @@ public:
 
 private:
     static constexpr int kFlight = 8;  // CD walks in flight in cast_many
+    // Walks in flight: kFlight where it pays, measured on 2-32 MB grids (bench/PROFILES.md): on a
+    // grid larger than a core's cache (its loads wait on memory), or in zero_order (a cheap cell
+    // test). On a small grid a trilinear walk is short and its cell test long, and the walks of
+    // several rays in turn only cost (mixed branch histories): one at a time there.
+    static constexpr std::size_t kCacheResidentBytes = std::size_t(8) << 20;
+    static int flights_for(const Grid& g) {
+        return M == Mode::ZeroOrder || g.nbytes() > kCacheResidentBytes ? kFlight : 1;
+    }
 
     using Visitor = std::conditional_t<
         M == Mode::ZeroOrder, ZeroOrderVisitor<Grid>,
@@ -207,6 +207,18 @@ private:
         glm::dvec3 o{0.0}, d1{0.0};
         dvec3 d_idx{0.0};
         double m = 1.0, t_min = 0.0, t_max = kInf;
+    };
+
+    // A ray in flight in cast_many. The slots live as long as the kernel: the step ratios of a
+    // slot's last direction are kept from one call to the next (the render calls once per block).
+    struct Flight {
+        GridRay R;
+        Frame fr;
+        std::optional<Visitor> v;
+        CdWalk w;
+        DirectSteps st;
+        RayResult res;
+        std::size_t id = 0;
     };
 
     // The set-up of one ray: false when it needs no walk (its answer is then the empty result).
@@ -282,6 +294,8 @@ private:
     TabulatedSteps tab_;
     ScaledSteps scaled_;
     RayDirection dir_;  // the last direction's set-up (rays often share one)
+    int flights_ = flights_for(g_);
+    std::array<Flight, kFlight> flights_in_;
 };
 
 // Calls fn(tag) with std::integral_constant tags of the mode / algorithm (compile-time dispatch).
