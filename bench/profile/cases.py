@@ -4,9 +4,10 @@ cases.py traverse ALGO REPS [0|1]   paper phantom N=1, 5 views x 512^2, zero_ord
                                     traverse=1 (default) or 0 (stopped before traversal)
 cases.py render ALGO REPS MODE      128^3 sphere labels (r = 51.2), 5 views, 512^2, 1 thread
 cases.py prepare N REPS             Scene() of the N^3 N=4 sphere phantom (C order)
-cases.py cast ALGO REPS MODE        128^3 sphere labels, 5 views x 512^2 float32 pixel rays through
-                                    Scene.cast (outputs hit, t, normal, label), 1 thread: the
-                                    raw-ray path of bench/frame_vs_mesh.py
+cases.py cast ALGO REPS MODE [VOL]  128^3 sphere labels (or VOL, a volume of bench/frame_vs_mesh.py:
+                                    sphere, N=4, frog, totalseg, snow), 5 views x 512^2 float32
+                                    pixel rays through Scene.cast (outputs hit, t, normal, label),
+                                    1 thread: the raw-ray path of bench/frame_vs_mesh.py
 """
 
 import sys
@@ -43,8 +44,15 @@ elif what == "cast":
     import numpy as np
 
     algo, reps, mode = sys.argv[2], int(sys.argv[3]), sys.argv[4]
-    v = cdray.phantoms.spheres((128,) * 3, ((63.5, 63.5, 63.5),), (51.2,))
-    sc = cdray.Scene(v, mode=mode)
+    if len(sys.argv) > 5:
+        import frame_vs_mesh
+
+        spec = next(s for s in frame_vs_mesh.volume_specs() if s["name"] == sys.argv[5])
+        v, thr = spec["load"]()
+        sc = cdray.Scene(v, mode=mode) if thr is None else cdray.Scene(v, threshold=thr, mode=mode)
+    else:
+        v = cdray.phantoms.spheres((128,) * 3, ((63.5, 63.5, 63.5),), (51.2,))
+        sc = cdray.Scene(v, mode=mode)
     rays = []
     for d in VIEWS:
         o, dd, tm = camera_rays(ortho_camera(v.shape, d))

@@ -188,7 +188,7 @@ public:
     }
 
 private:
-    static constexpr int kFlight = 8;  // CD walks in flight in cast_many
+    static constexpr int kFlight = 16;  // CD walks in flight in cast_many
     // Walks in flight: kFlight where it pays, measured on 2-32 MB grids (bench/PROFILES.md): on a
     // grid larger than a core's cache (its loads wait on memory), or in zero_order (a cheap cell
     // test). On a small grid a trilinear walk is short and its cell test long, and the walks of
