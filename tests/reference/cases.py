@@ -105,6 +105,6 @@ def label_volume_cases(seed=11):
     v = np.zeros((260, 7, 5), dtype=np.uint8)
     v[250:253, 2:5, 1:4] = 1
     c["260x7x5-far-block"] = (v, None)
-    # a grid of more than 4 MiB: its array lives in huge pages (grid.hpp, allocate_grid_memory)
+    # a 4.4 MB grid: long walks across a sparse volume larger than a core's L2
     c["170x160x162-sparse"] = (sparse_voxels(rng, (170, 160, 162), 60, labels=(1, 2)), None)
     return c

@@ -1,30 +1,18 @@
-// The memory of a prepared grid (grid.hpp, Buffer): huge pages for large arrays on Linux.
+// The memory of a prepared grid (grid.hpp, Buffer).
 #include <cstdlib>
 #include <new>
 
 #include "cdray/grid.hpp"
 
-#if defined(__linux__)
-#include <sys/mman.h>
-#endif
-
 namespace cdray {
 
+// Plain 4 KiB pages. Transparent huge pages (2 MiB-aligned arrays advised with MADV_HUGEPAGE) were
+// tried and taken out: with walks in flight (kernel.hpp) they no longer changed a frame's time
+// (the frog, 32 MB: 18.5 vs 18.6 ms zero_order, 29.5 vs 30.2 ms trilinear_vertex), while the
+// first touch of huge pages could wait for the kernel to compact memory (the first Scene() of a
+// 512 MB volume: 8.8 s against 1.9 s; bench/PROFILES.md).
 void* allocate_grid_memory(std::size_t bytes) {
-    if (bytes == 0) bytes = 1;
-#if defined(__linux__) && defined(MADV_HUGEPAGE)
-    constexpr std::size_t huge = std::size_t(2) << 20;
-    if (bytes >= 2 * huge) {
-        void* p = nullptr;
-        if (posix_memalign(&p, huge, bytes) != 0) throw std::bad_alloc();
-        // Advice only (without transparent huge pages, 4 KiB pages), and only for the whole 2 MiB
-        // pages inside the array: the tail keeps 4 KiB pages, so the array never takes more
-        // resident memory than its elements.
-        madvise(p, bytes / huge * huge, MADV_HUGEPAGE);
-        return p;
-    }
-#endif
-    void* p = std::malloc(bytes);
+    void* p = std::malloc(bytes == 0 ? 1 : bytes);
     if (!p) throw std::bad_alloc();
     return p;
 }

@@ -66,11 +66,7 @@ struct GridLayout {
     }
 };
 
-// Memory for a grid's array, not zero-filled (the encode writes every element once). On Linux an
-// array of 4 MiB or more is aligned to 2 MiB and advised to the kernel as huge pages: a ray's
-// steps land far apart in a large volume, and with 4 KiB pages nearly every step of a long walk
-// would also miss the TLB (a 32 MB volume spans 8192 pages). Only the whole 2 MiB pages inside
-// the array are advised, so it takes no more resident memory than its elements.
+// Memory for a grid's array, not zero-filled (the encode writes every element once).
 void* allocate_grid_memory(std::size_t bytes);
 void free_grid_memory(void* p);
 
