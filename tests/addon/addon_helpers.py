@@ -13,24 +13,14 @@ import zlib
 from pathlib import Path
 
 import numpy as np
+from reference import geometry
 
 LPS = np.diag([-1.0, -1.0, 1.0, 1.0])  # RAS <-> LPS (its own inverse)
 
 
-def rotation(axis, degrees) -> np.ndarray:
-    axis = np.asarray(axis, dtype=np.float64)
-    axis = axis / np.linalg.norm(axis)
-    x, y, z = axis
-    k = np.array([[0, -z, y], [z, 0, -x], [-y, x, 0]])
-    t = np.radians(degrees)
-    return np.eye(3) + np.sin(t) * k + (1 - np.cos(t)) * k @ k
-
-
 def oblique_affine(spacing=(0.8, 1.25, 2.0), origin=(-12.5, 30.25, 7.0), axis=(1, 2, 3), degrees=30.0):
-    a = np.eye(4)
-    a[:3, :3] = rotation(axis, degrees) @ np.diag(spacing)
-    a[:3, 3] = origin
-    return a
+    """reference.geometry.oblique_affine with this suite's geometry."""
+    return geometry.oblique_affine(spacing, origin, axis, degrees)
 
 
 def diagonal_affine(spacing=(0.8, 1.25, 2.0), origin=(0.0, 0.0, 0.0)):

@@ -8,25 +8,17 @@ import threading
 
 import numpy as np
 import pytest
+from reference.geometry import random_rotation
 
 from cdray import Camera
 
 RNG_SEED = 20240611
 
 
-def rotation(rng):
-    """A random rotation matrix (QR of a Gaussian matrix, sign-fixed to det +1)."""
-    q, r = np.linalg.qr(rng.normal(size=(3, 3)))
-    q = q * np.sign(np.diag(r))
-    if np.linalg.det(q) < 0:
-        q[:, 0] = -q[:, 0]
-    return q
-
-
 def world_matrix(rng, scale=True):
     m = np.eye(4)
     s = rng.uniform(0.2, 3.0, size=3) * rng.choice([-1.0, 1.0], size=3) if scale else np.ones(3)
-    m[:3, :3] = rotation(rng) * s  # columns = scaled axes, as Blender's LocRotScale
+    m[:3, :3] = random_rotation(rng) * s  # columns = scaled axes, as Blender's LocRotScale
     m[:3, 3] = rng.uniform(-5, 5, size=3)
     return m
 

@@ -6,26 +6,16 @@ import zlib
 from pathlib import Path
 
 import numpy as np
+from reference import geometry
+from reference.geometry import rotation  # noqa: F401 (the io tests take it from here)
 
 ROOT = Path(__file__).resolve().parents[2]
 DATA = ROOT.parent / "shared" / "data"
 
 
-def rotation(axis, degrees) -> np.ndarray:
-    axis = np.asarray(axis, dtype=np.float64)
-    axis /= np.linalg.norm(axis)
-    x, y, z = axis
-    k = np.array([[0, -z, y], [z, 0, -x], [-y, x, 0]])
-    t = np.radians(degrees)
-    return np.eye(3) + np.sin(t) * k + (1 - np.cos(t)) * k @ k
-
-
 def oblique_affine(spacing=(0.7, 1.3, 2.5), origin=(-12.5, 30.25, 7.0), axis=(1, 2, 3), degrees=35.0):
-    """A non-trivial index -> world affine: rotation times anisotropic spacing, plus an origin."""
-    a = np.eye(4)
-    a[:3, :3] = rotation(axis, degrees) @ np.diag(spacing)
-    a[:3, 3] = origin
-    return a
+    """reference.geometry.oblique_affine with this suite's geometry."""
+    return geometry.oblique_affine(spacing, origin, axis, degrees)
 
 
 def blobs(shape=(13, 11, 9), labels=(1, 2, 5), dtype=np.uint8, seed=0) -> np.ndarray:

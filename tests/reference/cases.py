@@ -5,13 +5,7 @@ from __future__ import annotations
 import numpy as np
 from scipy import ndimage
 
-
-def rotation(rng) -> np.ndarray:
-    q, r = np.linalg.qr(rng.normal(size=(3, 3)))
-    q *= np.sign(np.diag(r))
-    if np.linalg.det(q) < 0:
-        q[:, 0] *= -1
-    return q
+from reference.geometry import random_rotation
 
 
 def affine_cases(seed=7):
@@ -25,11 +19,11 @@ def affine_cases(seed=7):
     a[:3, 3] = org
     out["spacing"] = ({"spacing": tuple(sp), "origin": tuple(org)}, a)
     a = np.eye(4)
-    a[:3, :3] = rotation(rng) @ np.diag([0.9, 1.1, 1.6])
+    a[:3, :3] = random_rotation(rng) @ np.diag([0.9, 1.1, 1.6])
     a[:3, 3] = [12.0, -7.0, 3.5]
     out["rotation"] = ({"affine": a}, a)
     a = np.eye(4)
-    a[:3, :3] = rotation(rng) @ np.diag([-1.2, 0.8, 1.0])  # negative determinant
+    a[:3, :3] = random_rotation(rng) @ np.diag([-1.2, 0.8, 1.0])  # negative determinant
     a[:3, 3] = [-2.0, 4.0, -9.0]
     assert np.linalg.det(a) < 0
     out["negdet"] = ({"affine": a}, a)

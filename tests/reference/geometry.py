@@ -21,6 +21,39 @@ def as_affine(affine=None, spacing=None, origin=None) -> np.ndarray:
     return a
 
 
+def rotation(axis, degrees) -> np.ndarray:
+    """The rotation by `degrees` about `axis` (Rodrigues' formula)."""
+    a = np.asarray(axis, dtype=np.float64)
+    x, y, z = a / np.linalg.norm(a)
+    k = np.array([[0, -z, y], [z, 0, -x], [-y, x, 0]])
+    t = np.radians(degrees)
+    return np.eye(3) + np.sin(t) * k + (1 - np.cos(t)) * (k @ k)
+
+
+def random_rotation(rng) -> np.ndarray:
+    """A random rotation (QR of a Gaussian matrix, signs fixed so that det = +1)."""
+    q, r = np.linalg.qr(rng.normal(size=(3, 3)))
+    q = q * np.sign(np.diag(r))
+    if np.linalg.det(q) < 0:
+        q[:, 0] = -q[:, 0]
+    return q
+
+
+def make_affine(spacing, rot=None, origin=(0.0, 0.0, 0.0)) -> np.ndarray:
+    """world = rot @ diag(spacing) @ ijk + origin."""
+    a = np.eye(4)
+    r = np.eye(3) if rot is None else np.asarray(rot, dtype=np.float64)
+    a[:3, :3] = r @ np.diag(np.asarray(spacing, dtype=np.float64))
+    a[:3, 3] = origin
+    return a
+
+
+def oblique_affine(spacing, origin, axis=(1, 2, 3), degrees=30.0) -> np.ndarray:
+    """A non-trivial index -> world affine: a rotation about `axis` times anisotropic spacing,
+    plus an origin."""
+    return make_affine(spacing, rotation(axis, degrees), origin)
+
+
 def to_index(affine, origins, dirs):
     """World rays -> index-space rays (same t)."""
     a = as_affine(affine)

@@ -9,6 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from reference.geometry import make_affine, random_rotation, rotation  # noqa: F401 (re-exported)
 
 import cdray
 
@@ -17,32 +18,6 @@ ALL_BUFFERS = BUFFERS + ("steps",)
 
 
 # --- geometry ------------------------------------------------------------------------------------
-def rotation(axis, angle_deg) -> np.ndarray:
-    """Rotation matrix about `axis` by `angle_deg` (Rodrigues)."""
-    a = np.asarray(axis, dtype=float)
-    a = a / np.linalg.norm(a)
-    t = np.radians(angle_deg)
-    k = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
-    return np.eye(3) + np.sin(t) * k + (1 - np.cos(t)) * (k @ k)
-
-
-def random_rotation(rng) -> np.ndarray:
-    q, r = np.linalg.qr(rng.normal(size=(3, 3)))
-    q = q * np.sign(np.diag(r))
-    if np.linalg.det(q) < 0:
-        q[:, 0] = -q[:, 0]
-    return q
-
-
-def make_affine(spacing, rot=None, origin=(0.0, 0.0, 0.0)) -> np.ndarray:
-    """world = R @ diag(spacing) @ ijk + origin."""
-    a = np.eye(4)
-    r = np.eye(3) if rot is None else np.asarray(rot, dtype=float)
-    a[:3, :3] = r @ np.diag(np.asarray(spacing, dtype=float))
-    a[:3, 3] = origin
-    return a
-
-
 def look_at(eye, target, up=(0.0, 0.0, 1.0), scale=1.0) -> np.ndarray:
     """Blender-style camera matrix_world: the camera looks down its local -Z with +Y up.
 

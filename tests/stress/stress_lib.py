@@ -50,7 +50,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from reference import cases as ref_cases
 from reference import rays as ref_rays
-from reference.geometry import as_affine, normals_to_world, to_world
+from reference.geometry import as_affine, normals_to_world, random_rotation, to_world
 from reference.runner import run_trilinear, run_zero_order
 from reference.trilinear import TrilinearField
 
@@ -89,10 +89,6 @@ def hyp_settings(fast_examples, long_examples, **kw):
 AFFINE_KINDS = ("identity", "spacing", "aniso", "permute", "rotation", "shear", "negdet", "rot_aniso")
 
 
-def rotation(rng) -> np.ndarray:
-    return ref_cases.rotation(rng)
-
-
 def make_affine(rng, kind: str, shape=(8, 8, 8)):
     """(Scene kwargs, 4x4 affine) of one random affine of the given kind.
 
@@ -124,7 +120,7 @@ def make_affine(rng, kind: str, shape=(8, 8, 8)):
         return {"affine": a}, a
     aniso = {"rotation": 0.3, "shear": 0.5, "negdet": 0.5, "rot_aniso": 2.0}[kind]
     s = scale * 10.0 ** rng.uniform(-aniso / 2, aniso / 2, size=3)
-    lin = rotation(rng) @ np.diag(s)
+    lin = random_rotation(rng) @ np.diag(s)
     if kind == "shear":
         sh = np.eye(3)
         sh[np.triu_indices(3, 1)] = rng.uniform(-0.8, 0.8, size=3)

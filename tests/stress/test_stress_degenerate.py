@@ -41,14 +41,14 @@ def _scenes():
 SCENES = _scenes()
 
 
-@pytest.mark.parametrize("mode", S.MODES)
-@pytest.mark.parametrize("scene", list(SCENES))
-def test_stress_special_rays(scene, mode):
+def special_rays_case(scene, mode, tally):
+    """The special rays of one scene and mode against the references: (failures, hits) of
+    stress_lib.evaluate. The test below and bench/stability.py both run it."""
     vol, labels, thr, aff = SCENES[scene]
     rng = np.random.default_rng(zlib.crc32(f"{scene}/{mode}".encode()))
     kw, a = S.make_affine(rng, aff, vol.shape)
     r = S.special_rays(rng, vol.shape, N_SPECIAL, mode)
-    F, _ = S.evaluate(
+    return S.evaluate(
         vol,
         mode,
         labels=labels,
@@ -57,8 +57,14 @@ def test_stress_special_rays(scene, mode):
         affine=a,
         rays=r,
         context=f"special rays {scene} {mode}",
-        tally=S.TALLY,
+        tally=tally,
     )
+
+
+@pytest.mark.parametrize("mode", S.MODES)
+@pytest.mark.parametrize("scene", list(SCENES))
+def test_stress_special_rays(scene, mode):
+    F, _ = special_rays_case(scene, mode, S.TALLY)
     S.fail_report(F)
 
 

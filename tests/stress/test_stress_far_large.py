@@ -30,7 +30,7 @@ import stress_lib as S
 from reference import cases
 from reference import rays as ref_rays
 from reference.checks import describer, judge_trilinear, judge_zero_order
-from reference.geometry import to_index
+from reference.geometry import random_rotation, to_index
 from reference.smooth import SmoothField
 from reference.trilinear import TrilinearField, first_crossing
 from reference.zero_order import brute_zero_order
@@ -132,14 +132,10 @@ def far_t_error_units(h, mode, vol, labels, thr, a, ow, dw, tmin):
     return out
 
 
-@pytest.mark.parametrize("mode", S.MODES)
-@pytest.mark.parametrize("vol_name,aff", FAR_CASES, ids=[f"{v}-{a}" for v, a in FAR_CASES])
-def test_stress_far_camera(vol_name, aff, mode):
-    """A camera 1e6 voxels away: every algorithm agrees with the references, and every hit's t is
-    within ``FAR_T_UNITS`` x eps x cond(A) x (|o| + extent) / |cos theta| of the exact answer (see
-    there: about 1e-9 voxel for a head-on hit). The references' contact margins (1e-9 voxel for a
-    touch, 1e-7 voxel for an interior crossing, ``reference.zero_order``) stay above the origin's
-    rounding, 2.2e-10 x cond(A) voxel, for the affines here (cond(A) <= 3.2)."""
+def far_camera_case(vol_name, aff, mode, tally):
+    """The far-camera rays of one volume, affine kind and mode against the references: (failures,
+    hits, (volume, labels, threshold, affine, rays)). The test below and bench/stability.py both
+    run it."""
     rng = np.random.default_rng(zlib.crc32(f"far/{vol_name}/{aff}/{mode}".encode()))
     vol, labels, thr = _far_volume(vol_name, rng)
     kw, a = S.make_affine(rng, aff, vol.shape)
@@ -154,8 +150,20 @@ def test_stress_far_camera(vol_name, aff, mode):
         affine=a,
         rays=r,
         context=f"far camera {vol_name} {aff} {mode}",
-        tally=S.TALLY,
+        tally=tally,
     )
+    return F, hits, (vol, labels, thr, a, r)
+
+
+@pytest.mark.parametrize("mode", S.MODES)
+@pytest.mark.parametrize("vol_name,aff", FAR_CASES, ids=[f"{v}-{a}" for v, a in FAR_CASES])
+def test_stress_far_camera(vol_name, aff, mode):
+    """A camera 1e6 voxels away: every algorithm agrees with the references, and every hit's t is
+    within ``FAR_T_UNITS`` x eps x cond(A) x (|o| + extent) / |cos theta| of the exact answer (see
+    there: about 1e-9 voxel for a head-on hit). The references' contact margins (1e-9 voxel for a
+    touch, 1e-7 voxel for an interior crossing, ``reference.zero_order``) stay above the origin's
+    rounding, 2.2e-10 x cond(A) voxel, for the affines here (cond(A) <= 3.2)."""
+    F, hits, (vol, labels, thr, a, r) = far_camera_case(vol_name, aff, mode, S.TALLY)
     S.fail_report(F)
     if not hits:
         return  # a gray volume in mode smooth: refused, as evaluate checked
@@ -464,7 +472,7 @@ def test_stress_ill_conditioned_affine(aniso):
     vol = cases.blob_labels(rng, (14, 12, 13), sigma=1.5)
     mask = vol != 0
     a = np.eye(4)
-    a[:3, :3] = S.rotation(rng) @ np.diag([1.0, aniso**0.5, 1.0 / aniso**0.5])
+    a[:3, :3] = random_rotation(rng) @ np.diag([1.0, aniso**0.5, 1.0 / aniso**0.5])
     a[:3, 3] = a[:3, :3] @ rng.uniform(-10, 10, 3)
     scene = cdray.Scene(vol, affine=a)
     r = S.mixed_rays(rng, "zero_order", vol.shape, S.pick(1500, 15000), np.argwhere(mask))
