@@ -336,3 +336,25 @@ def test_stress_touch_at_a_cell_exit_normal():
                 f"{alg}: touch reported at t={h.t[0]!r} cell {h.voxel[0].tolist()} with normal {h.normal[0].tolist()} "
                 f"facing along the ray (dot {float(h.normal[0] @ d[0]):.3g})"
             )
+
+
+def test_stress_ray_leaving_a_cell_on_the_threshold():
+    """A grazing ray in a trilinear_center gray plateau (values 0 and 10, threshold 5), almost in the
+    sample plane z = 28: inside voxel (1, 36, 28) the field rises 1.4e-4 above the threshold and
+    comes back down to it exactly where the ray leaves the cell, so the cubic's value at the exit
+    is rounding noise (3.5e-18). Found by bench/stability.py (random scene 10017): the Bernstein
+    count saw one sign change, took [0, S] for the bracket of one root, and the regula-falsi start,
+    within rounding of S, returned the falling root at the exit, which the normal check passed
+    over: every algorithm hit 52 voxels later (t = 150.1 instead of 98.12)."""
+    case = S.random_case(10_017, "trilinear_center", n_rays=64)
+    # the scene and ray are the generator's: if it changes, this example must be found again
+    assert case.name == "trilinear_center big(51, 62, 41) gray_plateau d=0.3 shear seed=10017", case.name
+    F, _ = S.run_case(case, S.TALLY)
+    S.fail_report(F)
+    o, d, _, _ = S.world_rays(case.affine, S.sanitize_rays(case.rays, case.affine))
+    scene = cdray.Scene(case.volume, threshold=case.threshold, mode=case.mode, **case.kw)
+    for alg in S.ALGORITHMS:
+        h = scene.cast(o[61:62], d[61:62], algorithm=alg, outputs=("hit", "t", "voxel"))
+        assert h.hit[0] and abs(h.t[0] - 98.1226) < 1e-3 and h.voxel[0].tolist() == [1, 36, 28], (
+            f"{alg}: hit={h.hit[0]} t={h.t[0]!r} voxel={h.voxel[0].tolist()} (the crossing: t = 98.1226 in (1, 36, 28))"
+        )

@@ -181,9 +181,19 @@ inline bool first_root(const Cubic& g, double S, double& s_out, double touch_eps
         const double b3 = g(S);
         const int changes = int(b1 >= 0.0) + int((b2 >= 0.0) != (b1 >= 0.0)) + int((b3 >= 0.0) != (b2 >= 0.0));
         if (changes == 0) return false;  // g_lo < 0 here, so all are below zero
+        // One change: one root, bracketed by [0, S], unless g(S) is within the rounding of its
+        // evaluation of zero. Then a second root may sit at S itself (the ray leaves the cell
+        // where the field has come back down to the threshold), the evaluated b3 >= 0 hides it,
+        // and the regula-falsi start, landing within rounding of S, can take it for the first
+        // (found by bench/stability.py: a grazing ray in a gray plateau, whose rising root was
+        // then passed over). The split at g's turning points below isolates the rising root.
         if (changes == 1) {
-            s_out = refine_root(g, 0.0, S);
-            return true;
+            const double noise = 16.0 * 2.220446049250313e-16 *
+                                 (std::abs(g.c0) + std::abs(a1) + std::abs(a2) + std::abs(g.c3 * S * S * S));
+            if (b3 > noise) {
+                s_out = refine_root(g, 0.0, S);
+                return true;
+            }
         }
     }
     double split[2];
