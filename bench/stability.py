@@ -26,7 +26,6 @@ import platform
 import subprocess
 import sys
 import time
-import zlib
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
@@ -88,22 +87,9 @@ def main(argv=None):
     import test_stress_degenerate as TD
 
     def degenerate():
-        for scene_name, (vol, labels, thr, aff) in TD.SCENES.items():
+        for scene_name in TD.SCENES:
             for mode in S.MODES:
-                rng = np.random.default_rng(zlib.crc32(f"{scene_name}/{mode}".encode()))
-                kw, a = S.make_affine(rng, aff, vol.shape)
-                r = S.special_rays(rng, vol.shape, TD.N_SPECIAL, mode)
-                F, _ = S.evaluate(
-                    vol,
-                    mode,
-                    labels=labels,
-                    threshold=thr,
-                    kw=kw,
-                    affine=a,
-                    rays=r,
-                    context=f"special rays {scene_name} {mode}",
-                    tally=tally,
-                )
+                F, _ = TD.special_rays_case(scene_name, mode, tally)
                 record("degenerate rays", f"{scene_name} {mode}", F)
 
     timed("degenerate rays", degenerate)
@@ -114,21 +100,7 @@ def main(argv=None):
     def far():
         for vol_name, aff in TF.FAR_CASES:
             for mode in S.MODES:
-                rng = np.random.default_rng(zlib.crc32(f"far/{vol_name}/{aff}/{mode}".encode()))
-                vol, labels, thr = TF._far_volume(vol_name, rng)
-                kw, a = S.make_affine(rng, aff, vol.shape)
-                r = TF.far_rays(rng, vol.shape, S.pick(500, 5000))
-                F, _ = S.evaluate(
-                    vol,
-                    mode,
-                    labels=labels,
-                    threshold=thr,
-                    kw=kw,
-                    affine=a,
-                    rays=r,
-                    context=f"far camera {vol_name} {aff} {mode}",
-                    tally=tally,
-                )
+                F, _, _ = TF.far_camera_case(vol_name, aff, mode, tally)
                 record("far cameras", f"{vol_name} {aff} {mode}", F)
 
     timed("far cameras (1e6 voxels)", far)
