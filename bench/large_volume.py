@@ -179,7 +179,7 @@ def write_all(folder: Path, shape, formats) -> dict:
         return path
 
     def dicom():
-        sys.path.insert(0, str(ROOT / "tests" / "io"))
+        sys.path[:0] = [str(ROOT / "tests" / "io"), str(ROOT / "tests")]  # medical_writers, reference
         from medical_writers import write_dicom_series
 
         sub = folder / "dicom"
