@@ -56,6 +56,34 @@ def test_non_native_byte_order(dtype):
     _same(cdray.Scene(base.astype(dtype[1:]), **kw).cast(o, d), cdray.Scene(base.astype(dtype), **kw).cast(o, d), dtype)
 
 
+@pytest.mark.parametrize("mode", ["trilinear_center", "trilinear_vertex"])
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+@pytest.mark.parametrize("view", ["c", "fortran", "flipped", "strided"])
+def test_gray_nan_samples_are_background(mode, dtype, view):
+    """NaN samples count as background (docs/api.md): a volume with NaN holes casts exactly as the
+    same volume with the background value (here the smallest sample) in the holes, also as a
+    Fortran-order, flipped or strided view (the core reads a cell's samples as one block inside
+    the array and sample by sample at its border)."""
+    rng = np.random.default_rng(5)
+    g = cases.gray_volume(rng, (13, 10, 11), dtype=np.float64).astype(dtype)
+    holes = rng.random(g.shape) < 0.08
+    with_nan = np.where(holes, np.nan, g).astype(dtype)
+    filled = np.where(holes, np.nanmin(with_nan), g).astype(dtype)
+    pick = {
+        "c": lambda a: a,
+        "fortran": np.asfortranarray,
+        "flipped": lambda a: a[::-1, :, ::-1],
+        "strided": lambda a: a[::2, :, 1:],
+    }[view]
+    a, b = pick(with_nan), pick(filled)
+    assert np.isnan(a).any() and np.nanmin(a) < 60.0
+    o, d = _rays(a.shape, seed=7)
+    h_nan = cdray.Scene(a, mode=mode, threshold=60.0).cast(o, d)
+    h_ref = cdray.Scene(b, mode=mode, threshold=60.0).cast(o, d)
+    assert h_ref.hit.any() and not h_ref.hit.all()
+    _same(h_nan, h_ref, f"{mode} {np.dtype(dtype).name} {view}")
+
+
 @pytest.mark.parametrize("mode", ["zero_order", "trilinear_center", "trilinear_vertex"])
 def test_gray_dtypes(mode):
     """Integer-valued samples are exact in every dtype: identical hits (t to 1e-12)."""

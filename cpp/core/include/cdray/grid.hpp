@@ -123,6 +123,40 @@ struct SampleView {
     double get_as(index_t x, index_t y, index_t z) const {
         return double(static_cast<const S*>(data)[x * stride[0] + y * stride[1] + z * stride[2]]);
     }
+    // The W^3 samples at (x + i, y + j, z + k), 0 <= i, j, k < W, into out[i][j][k]: one dtype
+    // dispatch for the block (the caller checks that it lies inside the array).
+    template <int W>
+    void block(index_t x, index_t y, index_t z, double out[W][W][W]) const {
+        switch (dtype) {
+            case DType::U8:
+                return block_as<std::uint8_t, W>(x, y, z, out);
+            case DType::I8:
+                return block_as<std::int8_t, W>(x, y, z, out);
+            case DType::U16:
+                return block_as<std::uint16_t, W>(x, y, z, out);
+            case DType::I16:
+                return block_as<std::int16_t, W>(x, y, z, out);
+            case DType::U32:
+                return block_as<std::uint32_t, W>(x, y, z, out);
+            case DType::I32:
+                return block_as<std::int32_t, W>(x, y, z, out);
+            case DType::U64:
+                return block_as<std::uint64_t, W>(x, y, z, out);
+            case DType::I64:
+                return block_as<std::int64_t, W>(x, y, z, out);
+            case DType::F32:
+                return block_as<float, W>(x, y, z, out);
+            case DType::F64:
+                return block_as<double, W>(x, y, z, out);
+        }
+    }
+    template <typename S, int W>
+    void block_as(index_t x, index_t y, index_t z, double out[W][W][W]) const {
+        const S* p = static_cast<const S*>(data) + (x * stride[0] + y * stride[1] + z * stride[2]);
+        for (int k = 0; k < W; ++k)
+            for (int j = 0; j < W; ++j)
+                for (int i = 0; i < W; ++i) out[i][j][k] = double(p[i * stride[0] + j * stride[1] + k * stride[2]]);
+    }
     double at(index_t x, index_t y, index_t z) const {
         switch (dtype) {
             case DType::U8:
@@ -174,6 +208,22 @@ struct GrayGrid {
         if (x < 0 || y < 0 || z < 0 || x >= d.nx || y >= d.ny || z >= d.nz) return background;
         const double v = samples.at(x, y, z);
         return std::isnan(v) ? background : v;
+    }
+    // The W^3 sample values from (x, y, z) on, out[i][j][k] = value(x + i, y + j, z + k).
+    template <int W>
+    void values(index_t x, index_t y, index_t z, double out[W][W][W]) const {
+        const Dims& d = layout.dims;
+        if (x >= 0 && y >= 0 && z >= 0 && x + W <= d.nx && y + W <= d.ny && z + W <= d.nz) {
+            samples.block<W>(x, y, z, out);
+            for (int k = 0; k < W; ++k)
+                for (int j = 0; j < W; ++j)
+                    for (int i = 0; i < W; ++i)
+                        if (std::isnan(out[i][j][k])) out[i][j][k] = background;
+            return;
+        }
+        for (int k = 0; k < W; ++k)
+            for (int j = 0; j < W; ++j)
+                for (int i = 0; i < W; ++i) out[i][j][k] = value(x + i, y + j, z + k);
     }
 };
 

@@ -10,6 +10,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 
 #include <glm/vec3.hpp>
 
@@ -23,11 +25,40 @@ struct Cubic {
     double slope(double s) const { return (3.0 * c3 * s + 2.0 * c2) * s + c1; }
 };
 
+// 2^-e for m = f 2^e with f in [0.5, 1) (frexp's exponent), 1 for m = 0 or not finite: the power of
+// two that brings m into [0.5, 1). From the exponent bits when both m and the result are normal
+// doubles (m in [2^-1022, 2^1022)), else by frexp / ldexp (the same value, slower).
+inline double inverse_binade(double m) {
+    std::uint64_t bits;
+    std::memcpy(&bits, &m, sizeof bits);
+    const int biased = int((bits >> 52) & 0x7ff);
+    if (biased >= 1 && biased <= 2044) {
+        const std::uint64_t k_bits = std::uint64_t(2045 - biased) << 52;
+        double k;
+        std::memcpy(&k, &k_bits, sizeof k);
+        return k;
+    }
+    int ex = 0;
+    if (m > 0.0 && std::isfinite(m)) std::frexp(m, &ex);
+    return std::ldexp(1.0, -ex);
+}
+
 // Corner values v[a + 2 b + 4 c] at local corner (a, b, c).
 struct Trilinear {
     double v[8];
 
-    double max_value() const { return *std::max_element(v, v + 8); }
+    // The largest value and the largest magnitude, as balanced trees of max (no branches, three
+    // dependent steps instead of eight).
+    double max_value() const {
+        return std::max(std::max(std::max(v[0], v[1]), std::max(v[2], v[3])),
+                        std::max(std::max(v[4], v[5]), std::max(v[6], v[7])));
+    }
+    double max_magnitude() const {
+        double a[8];
+        for (int i = 0; i < 8; ++i) a[i] = std::abs(v[i]);
+        return std::max(std::max(std::max(a[0], a[1]), std::max(a[2], a[3])),
+                        std::max(std::max(a[4], a[5]), std::max(a[6], a[7])));
+    }
 
     double eval(const dvec3& u) const {
         const double x0 = 1 - u.x, y0 = 1 - u.y, z0 = 1 - u.z;
@@ -55,11 +86,8 @@ struct Trilinear {
     Cubic along(const dvec3& u0, const dvec3& du, double thr, bool scale = true) const {
         double w[8];
         if (scale) {
-            double m = std::abs(thr);
-            for (double x : v) m = std::max(m, std::abs(x));
-            int ex = 0;
-            if (m > 0.0 && std::isfinite(m)) std::frexp(m, &ex);
-            const double k = std::ldexp(1.0, -ex);
+            const double m = std::max(std::abs(thr), max_magnitude());
+            const double k = inverse_binade(m);
             for (int i = 0; i < 8; ++i) w[i] = v[i] * k;
             thr *= k;
         } else {

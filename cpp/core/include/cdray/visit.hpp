@@ -95,9 +95,7 @@ struct TrilinearVisitor {
         const index_t base[3] = {Center ? v[0] - 1 : v[0], Center ? v[1] - 1 : v[1], Center ? v[2] - 1 : v[2]};
         if constexpr (is_gray) {
             double s[W][W][W];
-            for (int k = 0; k < W; ++k)
-                for (int j = 0; j < W; ++j)
-                    for (int i = 0; i < W; ++i) s[i][j][k] = g.value(base[0] + i, base[1] + j, base[2] + k);
+            g.template values<W>(base[0], base[1], base[2], s);
             Trilinear& T = out.f[0];
             for (int c = 0; c < 2; ++c)
                 for (int b = 0; b < 2; ++b)
