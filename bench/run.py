@@ -21,7 +21,10 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 RESULTS = Path(os.environ.get("CDRAY_BENCH_RESULTS") or HERE / "results")  # CI writes elsewhere
-SCRIPTS = ["paper_phantoms.py", "error_vs_time.py", "scaling.py", "frame_vs_mesh.py", "large_volume.py"]
+SCRIPTS = ["paper_phantoms.py", "error_vs_time.py", "scaling.py", "frame_vs_mesh.py", "large_volume.py", "stability.py"]
+# The parts that run with --test-python: large_volume's add-on half needs bpy and the readers,
+# stability.py the test suite's generators (mpmath, hypothesis): tools/test.sh's venv has both.
+TEST_PYTHON_SCRIPTS = ("large_volume.py", "stability.py")
 
 
 def main(argv=None) -> int:
@@ -30,6 +33,12 @@ def main(argv=None) -> int:
     g.add_argument("--quick", action="store_true")
     g.add_argument("--full", action="store_true")
     ap.add_argument("--python", default=sys.executable, help="interpreter for the benchmarks")
+    ap.add_argument(
+        "--test-python",
+        default=None,
+        help="interpreter for large_volume.py and stability.py (bpy, the readers and the test extra: "
+        "build/venv-cp311, made by tools/test.sh); default: --python",
+    )
     ap.add_argument("--only", nargs="*", choices=SCRIPTS, help="run only these")
     ap.add_argument("--readme", action="store_true", help="only print the README block from the results")
     args = ap.parse_args(argv)
@@ -51,7 +60,8 @@ def main(argv=None) -> int:
     for s in args.only or SCRIPTS:
         t0 = time.perf_counter()
         print(f"[bench] {s} {flag}", flush=True)
-        r = subprocess.run([args.python, str(HERE / s), flag], cwd=HERE, env=env)
+        py = args.test_python if args.test_python and s in TEST_PYTHON_SCRIPTS else args.python
+        r = subprocess.run([py, str(HERE / s), flag], cwd=HERE, env=env)
         times[s] = time.perf_counter() - t0
         print(f"[bench] {s}: {times[s]:.0f} s, exit {r.returncode}", flush=True)
         if r.returncode != 0:
@@ -120,6 +130,7 @@ def summary(quick: bool, times: dict, failed: list) -> None:
     sc = _load("scaling" + sfx)
     fm = _load("frame_vs_mesh" + sfx)
     lv = _load("large_volume" + sfx)
+    st = _load("stability" + sfx)
     # run times from the results themselves (a part may have been re-run alone with --only)
     loaded = (
         ("paper_phantoms", pp),
@@ -127,6 +138,7 @@ def summary(quick: bool, times: dict, failed: list) -> None:
         ("scaling", sc),
         ("frame_vs_mesh", fm),
         ("large_volume", lv),
+        ("stability", st),
     )
     parts = {n: d["seconds"] for n, d in loaded if d}
     L = [
@@ -171,8 +183,10 @@ def summary(quick: bool, times: dict, failed: list) -> None:
         L += frame_vs_mesh_rows(fm)
     if lv:
         L.append(large_volume_row(lv, quick))
+    if st:
+        L.append(stability_row(st))
     L.append("")
-    for name in ("paper_phantoms", "error_vs_time", "scaling", "frame_vs_mesh", "large_volume"):
+    for name in ("paper_phantoms", "error_vs_time", "scaling", "frame_vs_mesh", "large_volume", "stability"):
         if (RESULTS / f"{name}{sfx}.md").exists():
             files = [f"{name}{sfx}.{x}" for x in ("md", "png", "json") if (RESULTS / f"{name}{sfx}.{x}").exists()]
             L.append("- " + ", ".join(f"[{f}]({f})" for f in files))
@@ -224,6 +238,29 @@ def large_volume_row(lv: dict, quick: bool) -> str:
     if quick:  # at 1.6e7 voxels the 1920 x 1080 frame's buffers outweigh the volume
         return target + f"| {measured} | - (the target is for --full) |"
     return target + f"| {measured} | {'PASS' if ok and not errors else 'FAIL'} |"
+
+
+def stability_row(st: dict) -> str:
+    """Target 6's numerical part: every algorithm x mode against the references, no disagreement."""
+    rows = st["table"]
+    worst = {}
+    for r in rows:
+        if r["worst_t_error_voxels"] is not None:
+            worst[r["mode"]] = max(worst.get(r["mode"], 0.0), r["worst_t_error_voxels"])
+    bad = sum(r["disagreements"] for r in rows) + sum(r["step_bound_violations"] for r in rows)
+    measured = (
+        f"{min(r['rays'] for r in rows)}-{max(r['rays'] for r in rows)} rays per algorithm x mode "
+        f"({st['meta']['mode']} mode), {sum(r['disagreements'] for r in rows)} disagreements, "
+        f"{len(st['failures'])} failing cases; worst t error "
+        + ", ".join(f"{m} {e:.2g}" for m, e in worst.items())
+        + " voxel"
+    )
+    ok = bad == 0 and not st["failures"]
+    return f"| 6. numerics: bench/stability.py, every algorithm x mode vs the references | {measured} | {_pf(ok)} |"
+
+
+def _pf(ok: bool) -> str:
+    return "PASS" if ok else "FAIL"
 
 
 def _f(x, nd=3):

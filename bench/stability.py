@@ -1,7 +1,7 @@
 """Numerical stability table: the stress suite's generators, every algorithm x mode vs the references.
 
-    build/venv-cp311/bin/python bench/stability.py          # fast (~1-2 min)
-    build/venv-cp311/bin/python bench/stability.py --long   # long (~4-5 min: 215 s at commit 0d7973f)
+    build/venv-cp311/bin/python bench/stability.py          # fast (--quick, ~1-2 min)
+    build/venv-cp311/bin/python bench/stability.py --long   # long (--full, ~4-5 min)
 
 (``build/venv-cp311`` is the venv ``tools/test.sh`` makes, with cdray and the test extra installed.)
 
@@ -9,12 +9,14 @@ Runs the generators of ``tests/stress`` (``stress_lib``): random scenes (shapes 
 slabs, lines, label and gray contents, random affines) with the reference mix plus special rays,
 the degenerate-ray scenes, cameras 1e6 voxels away, long adversarial paths with 1-voxels placed on
 the exact ray path, and the cubic's exact-rational reference. Prints and saves
-``bench/results/stability.json`` and ``bench/results/stability.md``: for each algorithm x mode the
+``bench/results/stability.{json,md}`` (long mode; the fast mode's ``stability_quick``, both under
+``$CDRAY_BENCH_RESULTS`` when set, as the other benchmarks): for each algorithm x mode the
 rays tried, hits, disagreements with the reference (must be 0: every nonzero count is a defect,
 its rule and a reproducer are listed under "failures"), the worst t error and hit-point distance
 (index-space voxels, against an extended-precision reconstruction of the exact answer), the worst
 normal angle, the largest step count, and violations of the proven step bound. ``--long`` equals
-``CDRAY_STRESS=long`` (more seeds, rays, longer paths).
+``CDRAY_STRESS=long`` (more seeds, rays, longer paths). Exits 1 when any case disagrees, so that
+``bench/run.py`` (which runs it as one of its parts, ``--quick`` in CI) fails on a defect.
 """
 
 from __future__ import annotations
@@ -30,15 +32,19 @@ from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
-RESULTS = HERE / "results"
+RESULTS = Path(os.environ.get("CDRAY_BENCH_RESULTS") or HERE / "results")  # CI writes elsewhere
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--long", action="store_true", help="the long mode (CDRAY_STRESS=long)")
+    g = ap.add_mutually_exclusive_group()
+    g.add_argument("--long", "--full", dest="long", action="store_true", help="the long mode (CDRAY_STRESS=long)")
+    g.add_argument("--quick", action="store_true", help="the fast mode (the default; bench/run.py passes it)")
     ap.add_argument("--seeds", type=int, default=None, help="random scenes per mode (default 100, long 1000)")
-    ap.add_argument("--out", default=str(RESULTS / "stability"), help="output path without extension")
+    ap.add_argument("--out", default=None, help="output path without extension (default: results/stability[_quick])")
     args = ap.parse_args(argv)
+    if args.out is None:
+        args.out = str(RESULTS / ("stability" if args.long else "stability_quick"))
     if args.long:
         os.environ["CDRAY_STRESS"] = "long"
     for p in (ROOT / "cpp" / "python", ROOT / "tests", ROOT / "tests" / "stress"):
@@ -167,7 +173,14 @@ def main(argv=None):
         "cpus": os.cpu_count(),
     }
     extras = {k: v for k, v in S.TALLY_EXTRA.items()}
-    out = {"meta": meta, "table": tally.as_json(), "sections": sections, "extras": extras, "failures": failures}
+    out = {
+        "meta": meta,
+        "seconds": meta["seconds"],
+        "table": tally.as_json(),
+        "sections": sections,
+        "extras": extras,
+        "failures": failures,
+    }
     md = _markdown(tally, meta, sections, extras, failures)
     print(md)
     path = Path(args.out)
@@ -175,6 +188,9 @@ def main(argv=None):
     path.with_suffix(".json").write_text(json.dumps(out, indent=1, default=float))
     path.with_suffix(".md").write_text(md + "\n")
     print(f"[stability] wrote {path.with_suffix('.json')} and {path.with_suffix('.md')}")
+    if failures:
+        print(f"[stability] {len(failures)} failing case(s): see {path.with_suffix('.md')}", file=sys.stderr)
+        return 1
     return 0
 
 
