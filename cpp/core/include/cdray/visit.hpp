@@ -144,13 +144,31 @@ struct TrilinearVisitor {
     }
 
     // Vertex cells of a label grid: the fields straight from the 8 corner codes, read once
-    // (an object corner is needed for any surface: with none, count stays 0).
+    // (an object corner is needed for any surface: with none, count stays 0). The common cell,
+    // whose object corners all hold one label, is found by bit masks, without a branch per corner
+    // (which corners are objects is a coin flip from one cell to the next).
     void corner_fields(index_t off, CellFields& out) const {
         const auto& st = g.layout.stride;
         using T = typename Grid::code_type;
         T c[8];
         for (int i = 0; i < 8; ++i) c[i] = g.codes[off + (i & 1) * st[0] + ((i >> 1) & 1) * st[1] + (i >> 2) * st[2]];
+        unsigned objects = 0;
+        T first = 0;  // the code of the lowest object corner
+        for (int i = 7; i >= 0; --i) {
+            objects |= unsigned(c[i] <= Grid::L) << i;
+            first = c[i] <= Grid::L ? c[i] : first;
+        }
         out.count = 0;
+        if (objects == 0) return;
+        unsigned same = 0;
+        for (int i = 0; i < 8; ++i) same |= unsigned(c[i] == first) << i;
+        if (same == objects) {
+            Trilinear& T_ = out.f[0];
+            for (int j = 0; j < 8; ++j) T_.v[j] = double((same >> j) & 1u);
+            out.label[0] = std::int32_t(first);
+            out.count = 1;
+            return;
+        }
         for (int i = 0; i < 8; ++i) {
             if (c[i] > Grid::L) continue;
             const std::int32_t l = std::int32_t(c[i]);
