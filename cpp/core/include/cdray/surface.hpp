@@ -155,8 +155,8 @@ inline int slope_roots(const Cubic& g, double S, double out[2]) {
 // after such a step is of the order of its square, far below double precision of s, so one more
 // step would only confirm it. (At a near-tangent root, whose position rounding moves anyway, the
 // error is larger by the root's condition number.)
-inline double refine_root(const Cubic& g, double lo, double hi) {
-    const double g_lo = g(lo), g_hi = g(hi);
+// g_lo, g_hi: g(lo) and g(hi), which the caller has already evaluated.
+inline double refine_root(const Cubic& g, double lo, double hi, double g_lo, double g_hi) {
     double s = g_hi > g_lo ? lo + (hi - lo) * (-g_lo / (g_hi - g_lo)) : 0.5 * (lo + hi);
     if (!(s > lo && s < hi)) s = 0.5 * (lo + hi);
     for (int it = 0; it < 200; ++it) {
@@ -178,6 +178,8 @@ inline double refine_root(const Cubic& g, double lo, double hi) {
     }
     return s;
 }
+
+inline double refine_root(const Cubic& g, double lo, double hi) { return refine_root(g, lo, hi, g(lo), g(hi)); }
 
 // First s in [0, S] where g(s) >= 0; false when there is none.
 //
@@ -219,7 +221,7 @@ inline bool first_root(const Cubic& g, double S, double& s_out, double touch_eps
             const double noise = 16.0 * 2.220446049250313e-16 *
                                  (std::abs(g.c0) + std::abs(a1) + std::abs(a2) + std::abs(g.c3 * S * S * S));
             if (b3 > noise) {
-                s_out = refine_root(g, 0.0, S);
+                s_out = refine_root(g, 0.0, S, g.c0, b3);  // (g(0) is c0 exactly)
                 return true;
             }
         }
