@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import shutil
 import subprocess
 import sys
 import time
@@ -45,6 +46,16 @@ def main(argv=None) -> int:
     if args.readme:
         print(readme_block(args.quick))
         return 0
+    # The parts run with bench/ as their working directory: interpreters named relative to the
+    # caller's (os.path.abspath keeps a venv's symlink, which resolving would leave).
+    for opt in ("python", "test_python"):
+        path = getattr(args, opt)
+        if path is None:
+            continue
+        found = path if os.sep in path else shutil.which(path)  # a bare name: from PATH
+        if not found or not os.access(found, os.X_OK):
+            ap.error(f"--{opt.replace('_', '-')} {path}: no such interpreter")
+        setattr(args, opt, os.path.abspath(found))
     flag = "--quick" if args.quick else "--full"
     env = dict(os.environ)
     # The dev module (tools/dev_build.sh puts _core*.so into cpp/python/cdray) when there is one,
