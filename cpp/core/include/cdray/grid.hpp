@@ -119,10 +119,6 @@ struct SampleView {
     DType dtype = DType::U8;
     std::array<index_t, 3> stride{0, 0, 0};
 
-    template <typename S>
-    double get_as(index_t x, index_t y, index_t z) const {
-        return double(static_cast<const S*>(data)[x * stride[0] + y * stride[1] + z * stride[2]]);
-    }
     // The W^3 samples at (x + i, y + j, z + k), 0 <= i, j, k < W, into out[i][j][k]: one dtype
     // dispatch for the block (the caller checks that it lies inside the array).
     template <int W>
@@ -158,29 +154,9 @@ struct SampleView {
                 for (int i = 0; i < W; ++i) out[i][j][k] = double(p[i * stride[0] + j * stride[1] + k * stride[2]]);
     }
     double at(index_t x, index_t y, index_t z) const {
-        switch (dtype) {
-            case DType::U8:
-                return get_as<std::uint8_t>(x, y, z);
-            case DType::I8:
-                return get_as<std::int8_t>(x, y, z);
-            case DType::U16:
-                return get_as<std::uint16_t>(x, y, z);
-            case DType::I16:
-                return get_as<std::int16_t>(x, y, z);
-            case DType::U32:
-                return get_as<std::uint32_t>(x, y, z);
-            case DType::I32:
-                return get_as<std::int32_t>(x, y, z);
-            case DType::U64:
-                return get_as<std::uint64_t>(x, y, z);
-            case DType::I64:
-                return get_as<std::int64_t>(x, y, z);
-            case DType::F32:
-                return get_as<float>(x, y, z);
-            case DType::F64:
-                return get_as<double>(x, y, z);
-        }
-        return 0.0;
+        double v[1][1][1] = {{{0.0}}};  // (stays 0 for a dtype outside the enum, as before)
+        block<1>(x, y, z, v);
+        return v[0][0][0];
     }
 };
 
