@@ -107,3 +107,39 @@ def test_bad_jobs_are_refused_up_front(tmp_path):
         batch.run(["a.nii"], tmp_path, client="serial")
     with pytest.raises(ValueError, match="matrix_world"):
         batch.run([batch.Job("a.nii", {"width": 3})], tmp_path, client="serial")
+
+
+@pytest.mark.parametrize("name", [".", "..", "...", "manifest.json", "MANIFEST.json", "manifest.json.tmp"])
+def test_job_names_that_are_no_folder_of_their_own_are_refused(name):
+    with pytest.raises(ValueError, match="cannot be an output folder"):
+        batch.Job("a.nii", {"matrix_world": np.eye(4)}, name=name)
+    with pytest.raises(TypeError, match="name"):
+        batch.Job("a.nii", {"matrix_world": np.eye(4)}, name=3)
+
+
+def test_every_job_writes_into_a_folder_of_its_own(tmp_path):
+    """Names that sanitise to the same folder, differ only in case, point up (../) or come from
+    stems that are no folder name (".." or the manifest's) each get a folder of their own under
+    out/, and the manifest is written."""
+    inp = tmp_path / "in"
+    inp.mkdir()
+    v = np.zeros((6, 6, 6), np.uint8)
+    v[2:4, 2:4, 2:4] = 1
+    for stem in ("manifest.json", "..", "vol"):
+        np.save(inp / f"{stem}.npy", v)
+    cam = cdray.Camera(
+        cdray.look_at((20.0, -15.0, 12.0), (2.5, 2.5, 2.5)), type="ORTHO", ortho_scale=12.0, width=8, height=8
+    )
+    named = ["vol", "vol", "vol-2", "Vol", "a/../b", "../x"]
+    jobs = [batch.Job(str(inp / "vol.npy"), cam, name=n) for n in named]
+    jobs += [batch.Job(str(inp / "manifest.json.npy"), cam), batch.Job(str(inp / "...npy"), cam)]
+    out = tmp_path / "out"
+    manifest = batch.run(jobs, out, client="serial")
+    folders = [j["name"] for j in manifest["jobs"]]
+    assert folders == ["vol", "vol-2", "vol-2-2", "Vol-3", "a_.._b", ".._x", "volume", "volume-2"]
+    assert manifest["failed"] == 0, [j["error"] for j in manifest["jobs"]]
+    assert (out / batch.MANIFEST).is_file()
+    assert sorted(p.name for p in out.iterdir() if p.is_dir()) == sorted(folders)
+    assert not (tmp_path / "x").exists() and not list(tmp_path.glob("*.png"))
+    for f in folders:
+        assert (out / f / "frame_0000.png").is_file()

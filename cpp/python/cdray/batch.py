@@ -39,6 +39,9 @@ from ._options import DEFAULT_OUTPUTS
 from .io import volume_stem
 
 MANIFEST = "manifest.json"
+#: Names in the output folder that are the run's own (the manifest and its temporary file): no job
+#: folder takes them.
+RESERVED = (MANIFEST, MANIFEST + ".tmp")
 #: cdray.Camera's parameters: a camera is sent to the workers as these (pybind11 objects do not pickle).
 CAMERA_PARAMS = (
     "type",
@@ -128,12 +131,25 @@ class Turntable:
 class Job:
     """One volume file rendered from ``cameras``: a ``cdray.Camera``, a dict of its parameters
     (``matrix_world`` + keywords), a list of those (a camera path), or a :class:`Turntable`.
-    ``name``: the output folder (default: the file's stem, made unique)."""
+    ``name``: the output folder (default: the file's stem), a folder of its own under the output
+    folder: characters other than letters, digits and ``._+-`` become ``_``, a name taken by an
+    earlier job gets ``-2``, ``-3``, ...; a ValueError refuses a name that is only dots (``.``,
+    ``..``) or one of ``RESERVED`` (the manifest's)."""
 
     volume: str
     cameras: object
     settings: Settings = field(default_factory=Settings)
     name: str | None = None
+
+    def __post_init__(self):
+        if self.name is not None:
+            if not isinstance(self.name, str):
+                raise TypeError(f"a job's name must be a str or None, not {type(self.name).__name__}")
+            if self.name and _folder(self.name) is None:
+                raise ValueError(
+                    f"job name {self.name!r} cannot be an output folder of its own: names of only dots "
+                    f"and {', '.join(RESERVED)} are refused"
+                )
 
 
 def camera_spec(camera) -> dict:
@@ -154,13 +170,26 @@ def _stem(path: str) -> str:
     return volume_stem(name) or name
 
 
+def _folder(name: str) -> str | None:
+    """``name`` as a folder name inside the output folder, or None when it cannot be one (only
+    dots, empty, or a name of ``RESERVED``, compared as a case-insensitive file system would)."""
+    base = re.sub(r"[^\w.+-]+", "_", name)
+    return None if not base.strip(".") or base.casefold() in RESERVED else base
+
+
 def _names(jobs) -> list[str]:
-    seen: dict[str, int] = {}
+    """Each job's folder: its name or its file's stem ("volume" when the stem is no folder name),
+    made unique (case-insensitively) with -2, -3, ..."""
+    taken: set[str] = set()
     out = []
     for job in jobs:
-        base = re.sub(r"[^\w.+-]+", "_", job.name or _stem(job.volume)) or "volume"
-        seen[base] = seen.get(base, 0) + 1
-        out.append(base if seen[base] == 1 else f"{base}-{seen[base]}")
+        base = _folder(job.name or _stem(job.volume)) or "volume"
+        name, k = base, 1
+        while name.casefold() in taken:
+            k += 1
+            name = f"{base}-{k}"
+        taken.add(name.casefold())
+        out.append(name)
     return out
 
 
