@@ -408,6 +408,8 @@ def test_points_shapes():
         (dict(ortho_scale=-2.0, type="ORTHO"), "ortho_scale"),
         (dict(width=0), "width"),
         (dict(height=-3), "height"),
+        (dict(width=2**31 - 1), "width and height must be in 1 .. 16777216"),  # was a hang
+        (dict(height=2**24 + 1), "width and height must be in 1 .. 16777216"),
         (dict(pixel_aspect_x=0.0), "pixel_aspect_x"),
         (dict(pixel_aspect_y=-1.0), "pixel_aspect_y"),
         (dict(clip_start=0.0), "clip_start"),
@@ -459,4 +461,39 @@ def test_bad_samples():
     with pytest.raises(ValueError, match="samples"):
         cam.rays(samples=0)
     with pytest.raises(ValueError, match="too many"):
-        Camera(np.eye(4), width=2**30, height=2**30).rays(samples=1000)
+        Camera(np.eye(4), width=2**24, height=2**24).rays(samples=1000)
+
+
+@pytest.mark.parametrize(
+    "kw, exc, word",
+    [
+        (dict(width=2**31), ValueError, "width must be an integer in 1 .. 2147483647"),
+        (dict(height=2**40), ValueError, "height must be an integer in 1 .. 2147483647"),
+        (dict(width=1.5), ValueError, "width"),
+        (dict(width="64"), TypeError, "width"),
+        (dict(width=True), TypeError, "width"),
+        (dict(height=np.bool_(True)), TypeError, "height"),
+    ],
+)
+def test_bad_integer_parameters_name_the_range(kw, exc, word):
+    with pytest.raises(exc, match=word):
+        Camera(np.eye(4), **kw)
+
+
+def test_integral_sizes_of_any_int_type():
+    cam = Camera(np.eye(4), width=np.int64(6), height=4.0)
+    assert (cam.width, cam.height) == (6, 4)
+
+
+def test_complex_matrix_is_refused():
+    with pytest.raises(TypeError, match="complex"):
+        Camera(np.eye(4, dtype=complex))
+
+
+@pytest.mark.parametrize("seed, exc", [(-1, ValueError), (2**64, ValueError), (1.5, ValueError), (True, TypeError)])
+def test_bad_ray_seed(seed, exc):
+    cam = Camera(np.eye(4), width=2, height=2)
+    with pytest.raises(exc, match="seed must be an integer in 0 .. 18446744073709551615"):
+        cam.rays(samples=2, seed=seed)
+    o, _ = cam.rays(samples=2, seed=2**64 - 1)
+    assert o.shape == (2, 2, 4, 3)

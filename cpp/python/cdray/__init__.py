@@ -2,13 +2,14 @@
 
 The compiled core is ``cdray._core``; this package is its Python face (docs/api.md,
 docs/architecture.md): ``Scene`` (``_scene``), the typed results (``_results``), the accepted
-modes, algorithms, outputs and limits (``_options``), the label palette (``_palette``),
-``look_at`` (``_camera``); the file readers are ``cdray.io``.
+modes, algorithms, outputs, limits and argument checks (``_options``), the label palette
+(``_palette``), ``Camera`` (the core's, its arguments checked first) and ``look_at``
+(``_camera``); the file readers are ``cdray.io``.
 """
 
 from . import phantoms
-from ._camera import look_at
-from ._core import Camera, Cancelled, Hits, RenderStats
+from ._camera import Camera, look_at
+from ._core import Cancelled, Hits, RenderStats
 from ._options import ALGORITHMS, CAST_OUTPUTS, DEFAULT_OUTPUTS, GRAY_MODES, MAX_LABEL, MAX_SAMPLES, MODES, OUTPUTS
 from ._palette import FALLBACK_COLOR, default_color, label_colors, palette, unpremultiply
 from ._results import PointCloud, RenderResult
