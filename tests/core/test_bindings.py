@@ -4,6 +4,9 @@ dtypes, memory orders, input validation, ownership, storage size, threads."""
 from __future__ import annotations
 
 import gc
+import os
+import subprocess
+import sys
 import threading
 
 import numpy as np
@@ -107,6 +110,20 @@ def test_gray_dtypes(mode):
         r = rays.Rays(o, d, np.zeros(len(o)), np.full(len(o), np.inf))
         F, _, _ = run_zero_order(cdray, g.astype(np.float32), threshold=60.0, rays=r, context="gray dtypes")
         assert not F, F.report()
+
+
+@pytest.mark.parametrize("mode", ["zero_order", "trilinear_center", "trilinear_vertex"])
+def test_gray_background_rule_near_the_lowest_double(mode):
+    """Below -DBL_MAX / 2 the rule's t - max(|t|, 1) overflows: a clear error when the rule is
+    needed (every sample at or above t), the documented value where it is still finite. Before:
+    a background of -inf and a surface in the wrong place."""
+    g = np.zeros((4, 4, 4))
+    o, d = np.array([-5.0, 1.0, 1.0]), np.array([1.0, 0.0, 0.0])
+    assert cdray.Scene(g, threshold=-8e307, mode=mode).cast(o, d).t[0] == 4.5
+    with pytest.raises(ValueError, match="would overflow"):
+        cdray.Scene(g, threshold=-9e307, mode=mode)
+    g[0, 0, 0] = -np.finfo(float).max  # vmin < t: the background is vmin, no overflow
+    assert cdray.Scene(g, threshold=-9e307, mode=mode).cast(o, d).hit[0]
 
 
 @pytest.mark.parametrize("mode", ["zero_order", "trilinear_center", "trilinear_vertex"])
@@ -522,6 +539,25 @@ def test_threads_parameter_identical(alg):
         _same(s.cast(o, d, algorithm=alg, threads=1), s.cast(o, d, algorithm=alg), f"{mode} default threads")
 
 
+def test_threads_the_system_refuses_leave_the_answers_unchanged(tmp_path):
+    """A worker thread the system cannot start (here: 2000 threads' stacks in a 4 GB address space)
+    leaves its worker idle; the others take its chunks. Before: std::terminate (SIGABRT)."""
+    script = tmp_path / "many_threads.py"
+    script.write_text(
+        "import resource, numpy as np, cdray\n"
+        "resource.setrlimit(resource.RLIMIT_AS, (4 << 30, 4 << 30))\n"
+        "v = np.zeros((16, 16, 16), np.uint8); v[6:10, 6:10, 6:10] = 1\n"
+        "s = cdray.Scene(v)\n"
+        "n = 256 * 2000\n"
+        "h = s.cast(np.tile([-5.0, 8, 8], (n, 1)), np.tile([1.0, 0, 0], (n, 1)), threads=2000)\n"
+        "assert h.hit.all() and (h.t == 10.5).all(), np.unique(h.t)\n"
+        "print('ok')\n"
+    )
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(p for p in sys.path if p))
+    r = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=300, env=env)
+    assert r.returncode == 0 and r.stdout.strip() == "ok", (r.returncode, r.stdout, r.stderr[-2000:])
+
+
 def test_two_python_threads_same_scene():
     vol = _volume(seed=7, shape=(40, 36, 30))
     s = cdray.Scene(vol, mode="trilinear_vertex")
@@ -583,3 +619,60 @@ def test_cast_outputs_on_demand():
     assert part.t[0] == full.t[0] == 6.5 and part.label[0] == full.label[0] == 3 and len(part) == 1
     with pytest.raises(ValueError, match="unknown cast outputs"):
         sc.cast([[-5.0, 1.0, 1.0]], [[1.0, 0.0, 0.0]], outputs=("depth",))
+
+
+@pytest.mark.parametrize(
+    "kw, exc, words",
+    [
+        (dict(spacing=(1.0, 2.0)), ValueError, ("spacing", "3 numbers")),
+        (dict(spacing=np.ones((3, 1))), ValueError, ("spacing", "3 numbers")),
+        (dict(spacing=(1e300, 1.0, 1.0)), ValueError, ("voxel size", "1e-60 .. 1e+60")),
+        (dict(spacing=(1e-300, 1.0, 1.0)), ValueError, ("voxel size", "1e-60 .. 1e+60")),
+        (dict(affine=np.diag([1e61, 1e61, 1.0, 1.0])), ValueError, ("voxel size",)),
+        (dict(spacing=("1", 1, 1)), TypeError, ("spacing",)),
+        (dict(origin=(1j, 0, 0)), TypeError, ("origin",)),
+        (dict(threshold="0.5"), TypeError, ("threshold",)),
+        (dict(threshold=b"0.5"), TypeError, ("threshold",)),
+        (dict(labels=[1.5]), ValueError, ("labels", "1.5")),
+        (dict(labels=[2**31]), ValueError, ("labels", "1 .. 2147483647")),
+    ],
+)
+def test_bad_scene_arguments_name_the_problem(kw, exc, words):
+    """A clear error, no numpy broadcast error and no leaked RuntimeWarning (pytest makes it an error)."""
+    vol = np.ones((2, 2, 2), np.float32 if "threshold" in kw else np.uint8)
+    with pytest.raises(exc) as e:
+        cdray.Scene(vol, **kw)
+    for w in words:
+        assert w in str(e.value), f"{w!r} not in {e.value}"
+
+
+def test_voxel_sizes_at_the_supported_bounds():
+    for s in (1e-60, 1e60, (1e60, 1e60, 1e60)):
+        assert cdray.Scene(np.ones((2, 2, 2), np.uint8), spacing=s).affine[0, 0] == np.ravel(s)[0]
+
+
+def test_float16_gray_volume_is_read_as_float32():
+    vol = np.random.default_rng(3).random((9, 8, 7)).astype(np.float16)
+    s16 = cdray.Scene(vol, mode="trilinear_vertex", threshold=0.5)
+    s32 = cdray.Scene(vol.astype(np.float32), mode="trilinear_vertex", threshold=0.5)
+    o, d = _rays(vol.shape)
+    a, b = s16.cast(o, d), s32.cast(o, d)
+    for f in ANSWER:
+        np.testing.assert_array_equal(getattr(a, f), getattr(b, f), err_msg=f)
+
+
+def test_cast_threads_beyond_int_are_refused():
+    s = cdray.Scene(np.ones((2, 2, 2), np.uint8))
+    with pytest.raises(ValueError, match=r"threads .* 1 \.\. 2147483647"):
+        s.cast([0, 0, -5.0], [0, 0, 1.0], threads=2**31)
+
+
+def test_hits_fields_must_agree_in_length():
+    with pytest.raises(ValueError, match=r"t has shape \(3,\), expected \(2,\)"):
+        cdray.Hits(hit=np.zeros(2, bool), t=np.zeros(3))
+    with pytest.raises(ValueError, match="position"):
+        cdray.Hits(np.zeros(2, bool), np.zeros(2), np.zeros((2, 2)))
+    h = cdray.Hits(np.zeros(2, bool), np.zeros(2), position=np.zeros((2, 3)), label=np.zeros(2, np.int32))
+    assert len(h) == 2 and h.voxel is None
+    s = cdray.Scene(np.ones((2, 2, 2), np.uint8))
+    assert isinstance(s.cast([0, 0, -5.0], [0, 0, 1.0]), cdray.Hits)

@@ -205,3 +205,21 @@ def test_rows_around_the_simd_block_sizes(n):
         m[rng.integers(n), 1, 1] = True
         _check(np.asfortranarray(m))
         _check(np.ascontiguousarray(m.transpose(2, 1, 0)))
+
+
+def test_max_distance_beyond_the_output_type():
+    m = np.zeros((3, 1, 1), bool)
+    with pytest.raises(ValueError, match=r"no True voxel, so every distance is max_distance = 1099511627776.*int32"):
+        cdray.chessboard_distance(m, max_distance=2**40)
+    with pytest.raises(ValueError, match="uint8 cannot hold"):
+        cdray.chessboard_distance(m, max_distance=300, dtype="uint8")
+    m[0] = True  # with a True voxel the distances stop at the largest dimension - 1: any clamp that big is fine
+    for k in (2**40, 2**63 - 1):
+        np.testing.assert_array_equal(cdray.chessboard_distance(m, max_distance=k)[:, 0, 0], [0, 1, 2])
+    np.testing.assert_array_equal(cdray.chessboard_distance(m, max_distance=300, dtype="uint8")[:, 0, 0], [0, 1, 2])
+
+
+@pytest.mark.parametrize("k, exc", [(2**70, ValueError), (-1, ValueError), (1.5, ValueError), (True, TypeError)])
+def test_bad_max_distance(k, exc):
+    with pytest.raises(exc, match=r"max_distance must be an integer in 0 \.\. 9223372036854775807"):
+        cdray.chessboard_distance(np.ones((2, 2, 2), bool), max_distance=k)

@@ -121,6 +121,26 @@ CAM = cams()[0]
         (dict(progress=42), TypeError, ["progress"]),
         (dict(colors={1: (1.0, 0.0)}), ValueError, ["colour", "1"]),
         (dict(colors={1: (1.0, np.nan, 0.0)}), ValueError, ["colour"]),
+        (dict(colors={1: (1e39, 0.0, 0.0)}), ValueError, ["colour of label 1", "0 .. 1"]),  # inf in float32
+        (dict(colors={1: (-0.5, 0.0, 0.0)}), ValueError, ["colour of label 1", "0 .. 1"]),
+        (dict(colors={1: (1.0, 2.0, 0.0)}), ValueError, ["colour of label 1", "0 .. 1"]),
+        (dict(colors={1: ("1", 0.0, 0.0)}), TypeError, ["colour of label 1"]),
+        (dict(colors={1.5: (1.0, 0.0, 0.0)}), ValueError, ["colors", "1.5"]),
+        (dict(colors={2**31: (1.0, 0.0, 0.0)}), ValueError, ["colors", "0 .. 2147483647"]),
+        (dict(colors={-1: (1.0, 0.0, 0.0)}), ValueError, ["colors", "-1"]),
+        (dict(colors={"a": (1.0, 0.0, 0.0)}), TypeError, ["colors", "'a'"]),
+        (dict(colors=[(1.0, 0.0, 0.0)]), TypeError, ["colors", "mapping", "list"]),
+        (dict(ambient=np.nan), ValueError, ["ambient", "0 .. 1"]),
+        (dict(ambient=np.inf), ValueError, ["ambient"]),
+        (dict(ambient=-0.1), ValueError, ["ambient", "0 .. 1"]),
+        (dict(ambient=1.5), ValueError, ["ambient", "0 .. 1"]),
+        (dict(ambient="0.5"), TypeError, ["ambient"]),
+        (dict(threads=2**31), ValueError, ["threads", "1 .. 2147483647"]),
+        (dict(threads=True), TypeError, ["threads"]),
+        (dict(seed=-1), ValueError, ["seed", "0 .. 18446744073709551615"]),
+        (dict(seed=2**64), ValueError, ["seed", "0 .. 18446744073709551615"]),
+        (dict(seed=1.5), ValueError, ["seed"]),
+        (dict(samples=True), TypeError, ["samples"]),
     ],
 )
 def test_bad_input(kw, exc, words):
@@ -143,3 +163,62 @@ def test_bad_input_leaves_the_scene_usable():
         with pytest.raises(ValueError):
             SCENE.render(CAM, **kw)
     assert_same_buffers(SCENE.render(CAM), ref, BUFFERS, "after bad input")
+
+
+def test_shading_options_at_their_bounds():
+    """ambient 0 and 1, colours 0 and 1, integral keys of any int type are fine."""
+    for ambient in (0.0, 1, np.float32(0.5)):
+        res = SCENE.render(CAM, outputs=("shaded",), ambient=ambient, colors={np.int64(1): (0, 1.0, np.float32(1))})
+        assert np.isfinite(res.shaded).all() and res.shaded.min() >= 0.0 and res.shaded.max() <= 1.0
+    assert res.colors[1] == (0.0, 1.0, 1.0)
+    # ambient 1: every hit pixel of label 1 is its colour, facing the light or not
+    label = SCENE.render(CAM, outputs=("label",)).label
+    np.testing.assert_array_equal(
+        SCENE.render(CAM, outputs=("shaded",), ambient=1.0, colors={1: (0.0, 1.0, 0.5)}).shaded[label == 1],
+        np.tile(np.float32([0.0, 1.0, 0.5, 1.0]), ((label == 1).sum(), 1)),
+    )
+
+
+def _scaled(scale):
+    """A 4^3 cube at voxel size `scale` and a camera that sees it at the same scale."""
+    v = np.zeros((8, 8, 8), np.uint8)
+    v[2:6, 2:6, 2:6] = 1
+    sc = cdray.Scene(v, spacing=scale)
+    cam = cdray.Camera(
+        look_at(np.array([30.0, -20.0, 25.0]) * scale, np.full(3, 3.5 * scale)),
+        type="ORTHO",
+        ortho_scale=16.0 * scale,
+        clip_start=1.0 * scale,
+        clip_end=100.0 * scale,
+        width=16,
+        height=16,
+    )
+    return sc, cam
+
+
+@pytest.mark.parametrize("scale", [1e39, 1e-55, 1e-31])
+def test_render_refuses_scenes_beyond_float32(scale):
+    """The render buffers are float32: a scene whose world values overflow (inf depths and
+    positions) or flush to zero is refused, pointing to cast() (float64)."""
+    sc, cam = _scaled(scale)
+    with pytest.raises(ValueError, match="float32.*Scene.cast"):
+        sc.render(cam)
+    h = sc.cast(*cam.ray(8.0, 8.0), t_max=cam.t_max)  # cast() in float64 is fine
+    assert h.hit[0] and np.isfinite(h.position).all() and np.abs(h.position).max() > 0
+
+
+@pytest.mark.parametrize("scale", [1e30, 1e-29])
+def test_render_takes_scenes_within_float32(scale):
+    sc, cam = _scaled(scale)
+    res = sc.render(cam)
+    hit = res.label > 0
+    assert hit.any()
+    assert np.isfinite(res.depth[hit]).all() and np.isfinite(res.position[hit]).all()
+    assert (res.depth[hit] > 0).all() and (np.abs(res.position[hit]).max(axis=-1) > 0).all()
+
+
+def test_render_refuses_a_camera_too_far_for_float32_depths():
+    sc, _ = _scaled(1.0)
+    far = cdray.Camera(look_at((1e39, 0.0, 0.0), (3.5, 3.5, 3.5)), type="ORTHO", ortho_scale=16.0, clip_end=2e39)
+    with pytest.raises(ValueError, match="depths up to"):
+        sc.render(far)

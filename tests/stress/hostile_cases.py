@@ -127,12 +127,17 @@ for _name, _dt in [
     ("object", object),
     ("str", "U3"),
     ("bytes", "S3"),
-    ("float16", np.float16),
     ("longdouble", np.longdouble),
     ("datetime64", "datetime64[s]"),
     ("timedelta64", "timedelta64[s]"),
 ]:
     case(f"gray dtype {_name}")(lambda dt=_dt: _cdray().Scene(_vol().astype(dt), threshold=1))
+
+
+@case("gray dtype float16 works as float32", works=True)
+def _():
+    v = _vol().astype(np.float16) / 3
+    return _compare_scene(v, v.astype(np.float32), threshold=0.5)
 
 
 @case("labels dtype bool works", works=True)

@@ -8,6 +8,8 @@ from collections.abc import Iterable, Mapping
 
 import numpy as np
 
+from ._options import MAX_LABEL, integer, real
+
 #: RGB of a label that has no colour in the table a colour lookup is given.
 FALLBACK_COLOR = (0.8, 0.8, 0.8)
 
@@ -29,13 +31,21 @@ def default_color(label: int) -> tuple[float, float, float]:
 def palette(
     labels: Iterable[int], overrides: Mapping[int, tuple[float, float, float]] | None = None
 ) -> dict[int, tuple[float, float, float]]:
-    """Colours for these labels: the default palette, with per-label overrides (RGB 0..1)."""
+    """Colours for these labels: the default palette, with per-label overrides ({label: RGB},
+    labels integers in 0 .. MAX_LABEL, components in 0 .. 1; further components are ignored).
+    A TypeError when ``overrides`` is not a mapping, a ValueError naming the bad label or colour."""
     out = {int(l): default_color(int(l)) for l in labels}
-    for l, c in (overrides or {}).items():
-        rgb = tuple(float(v) for v in c)
-        if len(rgb) < 3 or not all(np.isfinite(rgb[:3])):
-            raise ValueError(f"colour of label {l} must be 3 finite floats, got {c!r}")
-        out[int(l)] = (rgb[0], rgb[1], rgb[2])
+    if overrides is None:
+        return out
+    if not isinstance(overrides, Mapping):
+        raise TypeError(f"colors must be a mapping {{label: (r, g, b)}}, got {type(overrides).__name__}")
+    for l, c in overrides.items():
+        label = integer(l, "a key (label id) of colors", 0, MAX_LABEL)
+        rgb = tuple(c) if isinstance(c, Iterable) and not isinstance(c, (str, bytes)) else ()
+        if len(rgb) < 3:
+            raise ValueError(f"colour of label {l} must be 3 floats in 0 .. 1, got {c!r}")
+        r, g, b = (real(v, f"colour of label {l}", 0.0, 1.0) for v in rgb[:3])
+        out[label] = (r, g, b)
     return out
 
 

@@ -14,11 +14,16 @@ from ._options import (
     CAST_OUTPUTS,
     DEFAULT_OUTPUTS,
     GRAY_MODES,
+    INT_MAX,
     MAX_LABEL,
     MAX_SAMPLES,
     MAX_VOXELS,
     MODES,
     OUTPUTS,
+    SEED_MAX,
+    integer,
+    real,
+    real_array,
 )
 from ._palette import palette
 from ._results import RenderResult
@@ -29,23 +34,28 @@ def _affine(affine, spacing, origin) -> np.ndarray:
     if affine is not None and (spacing is not None or origin is not None):
         raise ValueError("give either affine or spacing/origin, not both")
     if affine is not None:
-        if np.iscomplexobj(affine) or np.asarray(affine).dtype.kind not in "fiub":
-            raise TypeError(f"affine must be a real 4x4 matrix, got dtype {np.asarray(affine).dtype}")
-        return check_affine(affine)
+        return check_affine(real_array(affine, "affine"))
     a = np.eye(4)
     if spacing is not None:
-        if np.iscomplexobj(spacing) or np.asarray(spacing).dtype.kind not in "fiu":
-            raise TypeError(f"spacing must be real numbers, got {spacing!r}")
-        s = np.broadcast_to(np.asarray(spacing, dtype=np.float64), (3,))
+        s = real_array(spacing, "spacing")
+        if s.shape not in ((), (3,)):
+            raise ValueError(f"spacing must be 3 numbers (sx, sy, sz) or one for all axes, got shape {s.shape}")
         if not np.all(np.isfinite(s)) or np.any(s == 0):
-            raise ValueError(f"spacing must be finite and nonzero, got {tuple(s)}")
+            raise ValueError(f"spacing must be finite and nonzero, got {s.tolist()}")
         a[[0, 1, 2], [0, 1, 2]] = s
     if origin is not None:
-        o = np.asarray(origin, dtype=np.float64)
+        o = real_array(origin, "origin")
         if o.shape != (3,) or not np.all(np.isfinite(o)):
             raise ValueError(f"origin must be 3 finite numbers, got {origin!r}")
         a[:3, 3] = o
     return check_affine(a)
+
+
+#: Scene.render's float32 buffers hold world values: the scene's box (and a hit's depth) must be
+#: within float32's finite range, and its smallest voxel edge at least this, so that detail of
+#: float32's relative precision (1e-7) of a voxel is still a normal float32 (>= 1.2e-38).
+RENDER_MIN_VOXEL = 1e-30
+_FLOAT32_MAX = float(np.finfo(np.float32).max)
 
 
 def _native(volume: np.ndarray) -> np.ndarray:
@@ -103,11 +113,11 @@ class Scene:
                 )
             if kind == "b":
                 volume = volume.view(np.uint8)
+            elif volume.dtype == np.float16:  # exactly representable; the core reads float32/64
+                volume = volume.astype(np.float32)
             elif kind not in "iuf" or volume.dtype.itemsize > 8:
                 raise TypeError(f"unsupported gray-level dtype {volume.dtype}")
-            threshold = float(threshold)
-            if not np.isfinite(threshold):
-                raise ValueError(f"threshold must be finite, got {threshold}")
+            threshold = real(threshold, "threshold")
         self._source = _native(volume)
         self._affine = _affine(affine, spacing, origin)
         self._mode = mode
@@ -132,13 +142,7 @@ class Scene:
             if labels is None:
                 visible = sorted(self._label_counts)
             else:
-                vals = list(labels)
-                if any(isinstance(v, (str, bytes)) or not float(v).is_integer() for v in vals):
-                    raise ValueError(f"labels must be integers, got {vals[:5]}")
-                visible = sorted({int(v) for v in vals})
-                bad = [v for v in visible if v < 1 or v > MAX_LABEL]
-                if bad:
-                    raise ValueError(f"labels must be in 1 .. {MAX_LABEL}, got {bad[:5]}")
+                visible = sorted({integer(v, "labels", 1, MAX_LABEL) for v in labels})
             self._core = _core.Scene.from_labels(self._source, visible, self._mode, self._affine)
             self._visible = tuple(visible)
         else:
@@ -260,7 +264,8 @@ class Scene:
         ``progress(done, total)`` is called from this thread about every ``progress_interval``
         seconds and may return False (or raise) to cancel: then `cdray.Cancelled` (or the
         exception) is raised and no buffers are returned. The scene itself is never modified,
-        so renders may run concurrently.
+        so renders may run concurrently. A scene whose world values do not fit the float32
+        buffers is refused (see ``_check_float32``; use cast(), in float64).
         """
         if not isinstance(camera, _core.Camera):
             raise TypeError(f"camera must be a cdray.Camera, got {type(camera).__name__}")
@@ -268,10 +273,12 @@ class Scene:
             raise ValueError(f"unknown algorithm {algorithm!r}; expected one of {ALGORITHMS}")
         outputs = _outputs(outputs, OUTPUTS, "render")
         n_threads = _threads(threads)
-        if not isinstance(samples, (int, np.integer)) or not 1 <= samples <= MAX_SAMPLES:
-            raise ValueError(f"samples must be an integer in 1 .. {MAX_SAMPLES}, got {samples!r}")
+        samples = integer(samples, "samples", 1, MAX_SAMPLES)
+        seed = integer(seed, "seed", 0, SEED_MAX)
+        ambient = real(ambient, "ambient", 0.0, 1.0)
         if progress is not None and not callable(progress):
             raise TypeError("progress must be callable(done, total) or None")
+        self._check_float32(camera)
         cols = palette(self._visible, colors)
         lut = sorted(cols)
         flat = [float(v) for l in lut for v in cols[l]]
@@ -281,14 +288,14 @@ class Scene:
             list(outputs),
             n_threads,
             progress,
-            int(samples),
+            samples,
             bool(jitter),
-            int(seed),
+            seed,
             bool(clip_to_objects),
             bool(coherence),
             lut,
             flat,
-            float(ambient),
+            ambient,
             float(progress_interval),
             32,
         )
@@ -305,6 +312,36 @@ class Scene:
             label=raw.label,
             steps=raw.steps,
         )
+
+    def _check_float32(self, camera: _core.Camera) -> None:
+        """A ValueError when this scene's world values do not fit Scene.render's float32 buffers
+        (see RENDER_MIN_VOXEL): every hit lies in the box of index coordinates -1.5 .. n + 0.5 (the
+        widest any mode's cells reach) and its depth is at most its distance to the camera."""
+        a = self._affine
+        edge = float(np.hypot.reduce(a[:3, :3], axis=0).min())
+        if edge < RENDER_MIN_VOXEL:
+            raise ValueError(
+                f"Scene.render: the smallest voxel edge is {edge:g}, below {RENDER_MIN_VOXEL:g}: the float32 "
+                "render buffers would lose the scene's detail to underflow; use Scene.cast (float64) or "
+                "rescale the affine (other units)"
+            )
+        box = np.array(
+            [
+                (x, y, z)
+                for x in (-1.5, self.shape[0] + 0.5)
+                for y in (-1.5, self.shape[1] + 0.5)
+                for z in (-1.5, self.shape[2] + 0.5)
+            ]
+        )
+        world = box @ a[:3, :3].T + a[:3, 3]
+        reach = float(np.abs(world).max())
+        depth = min(float(np.hypot.reduce(world - camera.position, axis=1).max()), camera.clip_end)
+        if not max(reach, depth) <= _FLOAT32_MAX:
+            raise ValueError(
+                f"Scene.render: world coordinates up to {reach:g} and depths up to {depth:g} do not fit the "
+                f"float32 render buffers (largest {_FLOAT32_MAX:g}); use Scene.cast (float64) or rescale the "
+                "affine (other units)"
+            )
 
     def __repr__(self) -> str:
         return (
@@ -324,11 +361,7 @@ def _outputs(outputs, known: tuple[str, ...], what: str) -> tuple[str, ...]:
 
 def _threads(threads) -> int:
     """The core's thread count: None means all cores (the core's 0)."""
-    if threads is None:
-        return 0
-    if isinstance(threads, (bool, np.bool_)) or not isinstance(threads, (int, np.integer)) or threads < 1:
-        raise ValueError(f"threads must be None (all cores) or an integer >= 1, got {threads!r}")
-    return int(threads)
+    return 0 if threads is None else integer(threads, "threads (None: all cores)", 1, INT_MAX)
 
 
 def _bound(v, what: str):
@@ -363,8 +396,8 @@ def chessboard_distance(mask, max_distance: int | None = None, dtype="int32") ->
     m = np.asarray(mask)
     if m.ndim != 3:
         raise ValueError(f"mask must be 3-D, got shape {m.shape}")
-    if max_distance is not None and (int(max_distance) != max_distance or max_distance < 0):
-        raise ValueError(f"max_distance must be a non-negative integer, got {max_distance!r}")
+    if max_distance is not None:
+        max_distance = integer(max_distance, "max_distance", 0, 2**63 - 1)
     dt = np.dtype(dtype)
     if dt not in (np.dtype(np.int32), np.dtype(np.uint16), np.dtype(np.uint8)):
         raise ValueError(f"dtype must be int32, uint16 or uint8, got {dt}")
@@ -376,4 +409,13 @@ def chessboard_distance(mask, max_distance: int | None = None, dtype="int32") ->
         m = m != 0  # keeps a C or F order (numpy's order="K")
     if not (m.flags.c_contiguous or m.flags.f_contiguous):
         m = np.ascontiguousarray(m)
-    return _core.chessboard_distance(m, -1 if max_distance is None else int(max_distance), dt.name)
+    if max_distance is not None and max_distance > np.iinfo(dt).max:
+        # Only a mask without True voxels has max_distance itself as a value; any other mask's
+        # distances stop at the largest dimension - 1, so that clamp gives the same result.
+        if not m.any():
+            raise ValueError(
+                f"the mask has no True voxel, so every distance is max_distance = {max_distance}, which {dt} "
+                f"cannot hold (largest {np.iinfo(dt).max}): pass a smaller max_distance"
+            )
+        max_distance = max(m.shape) - 1
+    return _core.chessboard_distance(m, -1 if max_distance is None else max_distance, dt.name)

@@ -78,13 +78,18 @@ def check_affine(affine) -> np.ndarray:
         raise ValueError(f"affine has non-finite entries:\n{a}")
     if not np.array_equal(a[3], [0.0, 0.0, 0.0, 1.0]):
         raise ValueError(f"affine's last row is {a[3]}, not 0 0 0 1")
-    lengths = np.linalg.norm(a[:3, :3], axis=0)
-    if not abs(np.linalg.det(a[:3, :3])) > 1e-12 * float(np.prod(lengths)) or not lengths.max() > 0:
-        raise ValueError(f"singular affine (the voxel axes do not span 3-D space):\n{a}")
+    lengths = np.hypot.reduce(a[:3, :3], axis=0)  # no overflow or underflow of the squares
+    singular = f"singular affine (the voxel axes do not span 3-D space):\n{a}"
+    if not lengths.min() > 0:
+        raise ValueError(singular)
     lo, hi = VOXEL_SIZE_RANGE
     for k, n in enumerate(lengths):
         if not lo <= n <= hi:
-            raise ValueError(f"affine: voxel axis {k} has length {n:g}, outside {lo:g} .. {hi:g}")
+            raise ValueError(
+                f"affine: voxel axis {k} has length {n:g}, outside the supported voxel size {lo:g} .. {hi:g}"
+            )
+    if not abs(np.linalg.det(a[:3, :3])) > 1e-12 * float(np.prod(lengths)):  # in range: no overflow
+        raise ValueError(singular)
     return a
 
 
