@@ -11,6 +11,7 @@
 #include <exception>
 #include <functional>
 #include <mutex>
+#include <system_error>
 #include <thread>
 #include <vector>
 
@@ -65,13 +66,33 @@ bool run_parallel(std::vector<Worker>& workers, std::size_t n, std::size_t chunk
             cv.notify_all();
         }
     };
+    // A thread the system refuses to start (its limit of threads or memory) leaves its worker
+    // idle: the chunks go to the workers that run, and the answers are the same.
     std::vector<std::thread> pool;
+    pool.reserve(workers.size());
+    auto start = [&](Worker& w) {
+        try {
+            pool.emplace_back(work, std::ref(w));
+            return true;
+        } catch (const std::system_error&) {
+            return false;
+        }
+    };
     bool cancelled = false;
     if (!progress) {
-        for (std::size_t i = 1; i < workers.size(); ++i) pool.emplace_back(work, std::ref(workers[i]));
+        for (std::size_t i = 1; i < workers.size(); ++i)
+            if (!start(workers[i])) break;
         if (!workers.empty()) work(workers[0]);
+    } else if (!workers.empty() && !start(workers[0])) {
+        work(workers[0]);  // no thread at all: the calling thread works, and reports at the end
+        try {
+            if (!progress(done.load(), chunks)) cancelled = true;
+        } catch (...) {
+            if (!error) error = std::current_exception();
+        }
     } else {
-        for (Worker& w : workers) pool.emplace_back(work, std::ref(w));
+        for (std::size_t i = 1; i < workers.size(); ++i)
+            if (!start(workers[i])) break;
         const auto wait = std::chrono::duration<double>(std::max(0.001, interval));
         for (;;) {
             {
