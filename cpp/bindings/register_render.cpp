@@ -60,8 +60,12 @@ PyRenderBuffers render_scene(const PyScene& self, const Camera& camera, const st
         fn = [&progress](std::size_t done, std::size_t total) {
             py::gil_scoped_acquire gil;
             py::object r = progress(done, total);
-            // None (a callback that returns nothing) means "go on"; otherwise its truth value.
-            return r.is_none() || PyObject_IsTrue(r.ptr()) == 1;
+            // None (a callback that returns nothing) means "go on"; otherwise its truth value. A
+            // value whose truth raises (a numpy array of several elements) raises that error.
+            if (r.is_none()) return true;
+            const int truth = PyObject_IsTrue(r.ptr());
+            if (truth < 0) throw py::error_already_set();
+            return truth == 1;
         };
     }
     {

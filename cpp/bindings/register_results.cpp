@@ -32,14 +32,35 @@ void register_results(py::module_& m) {
     m.attr("MAX_SAMPLES") = kMaxSamples;
     m.attr("MAX_LABEL") = kMaxLabel;
     m.attr("MAX_VOXELS") = std::int64_t(kMaxVoxels);
+    m.attr("MAX_RESOLUTION") = kMaxResolution;
 
     py::class_<PyHits>(m, "Hits", "What Scene.cast returns: one entry per ray (None: output not asked for).")
         .def(py::init([](std::optional<py::array> hit, OptArray<double> t, OptArray<double> position,
                          OptArray<double> normal, OptArray<std::int32_t> label, OptArray<std::int64_t> voxel,
                          OptArray<std::uint32_t> steps, OptArray<double> traversed) {
-                 const py::ssize_t n = hit ? hit->shape(0) : (t ? t->shape(0) : (label ? label->shape(0) : 0));
-                 return PyHits{hit, t, position, normal, label, voxel, steps, traversed, n};
+                 // Every field given holds one entry per ray: (N,), or (N, 3) for position, normal, voxel.
+                 py::ssize_t n = -1;
+                 auto check = [&n](const char* name, const auto& a, bool triple) {
+                     if (!a) return;
+                     const py::array& x = *a;
+                     if (n < 0 && x.ndim() >= 1) n = x.shape(0);
+                     if (x.ndim() == (triple ? 2 : 1) && x.shape(0) == n && (!triple || x.shape(1) == 3)) return;
+                     throw InvalidArgument(std::string("Hits: ") + name + " has shape " + shape_str(x) +
+                                           ", expected (" + std::to_string(std::max<py::ssize_t>(n, 0)) +
+                                           (triple ? ", 3)" : ",)") + " (every field has one entry per ray)");
+                 };
+                 check("hit", hit, false);
+                 check("t", t, false);
+                 check("position", position, true);
+                 check("normal", normal, true);
+                 check("label", label, false);
+                 check("voxel", voxel, true);
+                 check("steps", steps, false);
+                 check("traversed", traversed, false);
+                 return PyHits{hit, t, position, normal, label, voxel, steps, traversed, std::max<py::ssize_t>(n, 0)};
              }),
+             "Hits(hit, t, position, normal, label, voxel, steps, traversed): each field None or one entry per\n"
+             "ray, (N,) or, for position, normal and voxel, (N, 3); a ValueError names a field that differs.",
              py::arg("hit") = py::none(), py::arg("t") = py::none(), py::arg("position") = py::none(),
              py::arg("normal") = py::none(), py::arg("label") = py::none(), py::arg("voxel") = py::none(),
              py::arg("steps") = py::none(), py::arg("traversed") = py::none())

@@ -408,8 +408,8 @@ def test_points_shapes():
         (dict(ortho_scale=-2.0, type="ORTHO"), "ortho_scale"),
         (dict(width=0), "width"),
         (dict(height=-3), "height"),
-        (dict(width=2**31 - 1), "width and height must be in 1 .. 16777216"),  # was a hang
-        (dict(height=2**24 + 1), "width and height must be in 1 .. 16777216"),
+        (dict(width=2**31 - 1), "width must be an integer in 1 .. 16777216"),  # was a hang
+        (dict(height=2**24 + 1), "height must be an integer in 1 .. 16777216"),
         (dict(pixel_aspect_x=0.0), "pixel_aspect_x"),
         (dict(pixel_aspect_y=-1.0), "pixel_aspect_y"),
         (dict(clip_start=0.0), "clip_start"),
@@ -467,8 +467,8 @@ def test_bad_samples():
 @pytest.mark.parametrize(
     "kw, exc, word",
     [
-        (dict(width=2**31), ValueError, "width must be an integer in 1 .. 2147483647"),
-        (dict(height=2**40), ValueError, "height must be an integer in 1 .. 2147483647"),
+        (dict(width=2**31), ValueError, "width must be an integer in 1 .. 16777216"),
+        (dict(height=2**40), ValueError, "height must be an integer in 1 .. 16777216"),
         (dict(width=1.5), ValueError, "width"),
         (dict(width="64"), TypeError, "width"),
         (dict(width=True), TypeError, "width"),

@@ -183,3 +183,11 @@ def test_progress_return_values(ret, cancels):
             SCENE.render(cam, progress=lambda d, t: ret, progress_interval=0.001)
     else:
         assert SCENE.render(cam, progress=lambda d, t: ret, progress_interval=0.001).label is not None
+
+
+def test_progress_whose_truth_raises_propagates():
+    """A return value whose truth value raises (a numpy array of two elements) raises that error,
+    not a cancellation."""
+    with pytest.raises(ValueError, match="truth value of an array"):
+        SCENE.render(camera(40, 40), progress=lambda d, t: np.array([1, 2]), progress_interval=0.001)
+    assert np.any(SCENE.render(camera(40, 30)).label != 0)

@@ -5,7 +5,6 @@
 
 #include <cmath>
 #include <limits>
-#include <sstream>
 
 #include "cdray/common.hpp"
 
@@ -49,20 +48,14 @@ const char* sensor_fit_name(SensorFit f) {
 
 namespace {
 
-std::string num(double v) {
-    std::ostringstream os;
-    os.precision(17);
-    os << v;
-    return os.str();
-}
-
 void require_positive(const char* name, double v) {
     if (!(std::isfinite(v) && v > 0.0))
-        throw InvalidArgument(std::string("Camera: ") + name + " must be a finite number > 0, got " + num(v));
+        throw InvalidArgument(std::string("Camera: ") + name + " must be a finite number > 0, got " + format_double(v));
 }
 
 void require_finite(const char* name, double v) {
-    if (!std::isfinite(v)) throw InvalidArgument(std::string("Camera: ") + name + " must be finite, got " + num(v));
+    if (!std::isfinite(v))
+        throw InvalidArgument(std::string("Camera: ") + name + " must be finite, got " + format_double(v));
 }
 
 // splitmix64's finaliser: a cheap, well-mixed 64-bit hash for the per-pixel jitter.
@@ -90,11 +83,11 @@ Camera::Camera(const CameraParams& p) : params_(p) {
     require_finite("shift_x", p.shift_x);
     require_finite("shift_y", p.shift_y);
     if (!(p.clip_start < p.clip_end))
-        throw InvalidArgument("Camera: clip_start must be < clip_end, got clip_start=" + num(p.clip_start) +
-                              ", clip_end=" + num(p.clip_end));
-    if (p.width <= 0 || p.height <= 0)
-        throw InvalidArgument("Camera: width and height must be > 0, got " + std::to_string(p.width) + " x " +
-                              std::to_string(p.height));
+        throw InvalidArgument("Camera: clip_start must be < clip_end, got clip_start=" + format_double(p.clip_start) +
+                              ", clip_end=" + format_double(p.clip_end));
+    if (p.width <= 0 || p.height <= 0 || p.width > kMaxResolution || p.height > kMaxResolution)
+        throw InvalidArgument("Camera: width and height must be in 1 .. " + std::to_string(kMaxResolution) + ", got " +
+                              std::to_string(p.width) + " x " + std::to_string(p.height));
 
     // --- matrix_world -> normalised camera-to-world (Blender: normalize_m4 of the object matrix).
     const glm::dmat4& m = p.matrix_world;
@@ -108,8 +101,9 @@ Camera::Camera(const CameraParams& p) : params_(p) {
     constexpr double affine_tol = 1e-9;
     if (std::abs(m[0][3]) > affine_tol || std::abs(m[1][3]) > affine_tol || std::abs(m[2][3]) > affine_tol ||
         std::abs(m[3][3] - 1.0) > affine_tol)
-        throw InvalidArgument("Camera: matrix_world is not affine (its last row is " + num(m[0][3]) + " " +
-                              num(m[1][3]) + " " + num(m[2][3]) + " " + num(m[3][3]) + ", expected 0 0 0 1)");
+        throw InvalidArgument("Camera: matrix_world is not affine (its last row is " + format_double(m[0][3]) + " " +
+                              format_double(m[1][3]) + " " + format_double(m[2][3]) + " " + format_double(m[3][3]) +
+                              ", expected 0 0 0 1)");
     glm::dmat3 axes;
     for (int c = 0; c < 3; ++c) {
         const glm::dvec3 col(m[c]);
@@ -126,7 +120,7 @@ Camera::Camera(const CameraParams& p) : params_(p) {
         throw InvalidArgument(
             "Camera: matrix_world is not invertible (determinant of its "
             "normalised axes is " +
-            num(det) + ")");
+            format_double(det) + ")");
     const glm::dvec3 position(m[3]);
     camera_to_world_ = glm::dmat4(glm::dvec4(axes[0], 0.0), glm::dvec4(axes[1], 0.0), glm::dvec4(axes[2], 0.0),
                                   glm::dvec4(position, 1.0));

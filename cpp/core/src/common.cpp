@@ -1,6 +1,15 @@
 #include "cdray/common.hpp"
 
+#include <sstream>
+
 namespace cdray {
+
+std::string format_double(double v) {
+    std::ostringstream os;
+    os.precision(17);
+    os << v;
+    return os.str();
+}
 
 Mode parse_mode(const std::string& s) {
     if (s == "zero_order") return Mode::ZeroOrder;

@@ -297,7 +297,12 @@ GrayGrid prepare_gray(const SourceArray& src, double threshold, Mode mode) {
         encode<S, std::uint8_t>(src, g.layout, g.dist.begin(), GrayGrid::cap, code, g.objects);
     });
     if (infinite) throw InvalidArgument("gray-level samples must be finite (NaN counts as background); found +-inf");
+    // The value outside the array (docs/api.md), below the threshold: never an object.
     g.background = vmin < threshold ? vmin : threshold - std::max(std::abs(threshold), 1.0);
+    if (!std::isfinite(g.background))
+        throw InvalidArgument("threshold " + format_double(threshold) +
+                              " is at or below every sample and below -DBL_MAX / 2: the background value "
+                              "t - max(|t|, 1) would overflow (use a threshold >= -8.98e307)");
     if (!g.objects.empty()) prepare_jumps<std::uint8_t>(g.dist.begin(), g.layout, mode, 0, GrayGrid::cap);
     return g;
 }

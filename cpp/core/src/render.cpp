@@ -301,7 +301,9 @@ RenderStats render(const Scene& scene, const Camera& camera, const RenderRequest
     if (req.samples < 1 || req.samples > kMaxSamples)
         throw InvalidArgument("samples must be in 1 .. " + std::to_string(kMaxSamples) + ", got " +
                               std::to_string(req.samples));
-    if (req.tile < 1) throw InvalidArgument("tile must be >= 1");
+    if (req.tile < 1 || req.tile > kMaxResolution)
+        throw InvalidArgument("tile must be in 1 .. " + std::to_string(kMaxResolution) + ", got " +
+                              std::to_string(req.tile));
     if (req.threads < 0) throw InvalidArgument("threads must be >= 0 (0: all cores)");
     if (req.shaded && !out.shaded) throw InvalidArgument("shaded output requested without a buffer");
     if (req.color_labels.size() * 3 != req.colors.size()) throw InvalidArgument("colors must hold 3 floats per label");

@@ -19,7 +19,7 @@ class Camera(_core.Camera):
             raise TypeError("matrix_world must be a real 4x4 matrix, got complex numbers")
         for k in ("width", "height"):
             if k in params:
-                params[k] = integer(params[k], k, 1, INT_MAX)
+                params[k] = integer(params[k], k, 1, _core.MAX_RESOLUTION)
         super().__init__(matrix_world, **params)
 
     def rays(self, samples=1, jitter=True, seed=0):

@@ -6,13 +6,16 @@ import collections.abc
 import numpy
 import numpy.typing
 import typing
-__all__: list[str] = ['ALGORITHMS', 'CAST_OUTPUTS', 'Camera', 'Cancelled', 'DEFAULT_RENDER_OUTPUTS', 'Hits', 'MAX_LABEL', 'MAX_SAMPLES', 'MAX_VOXELS', 'MODES', 'RENDER_OUTPUTS', 'RenderBuffers', 'RenderStats', 'SMOOTH_SCALE', 'Scene', 'chessboard_distance', 'label_stats']
+__all__: list[str] = ['ALGORITHMS', 'CAST_OUTPUTS', 'Camera', 'Cancelled', 'DEFAULT_RENDER_OUTPUTS', 'Hits', 'MAX_LABEL', 'MAX_RESOLUTION', 'MAX_SAMPLES', 'MAX_VOXELS', 'MODES', 'RENDER_OUTPUTS', 'RenderBuffers', 'RenderStats', 'SMOOTH_SCALE', 'Scene', 'chessboard_distance', 'label_stats']
 class Hits:
     """
     What Scene.cast returns: one entry per ray (None: output not asked for).
     """
     def __init__(self, hit: numpy.ndarray | None = None, t: typing.Annotated[numpy.typing.ArrayLike, numpy.float64] | None = None, position: typing.Annotated[numpy.typing.ArrayLike, numpy.float64] | None = None, normal: typing.Annotated[numpy.typing.ArrayLike, numpy.float64] | None = None, label: typing.Annotated[numpy.typing.ArrayLike, numpy.int32] | None = None, voxel: typing.Annotated[numpy.typing.ArrayLike, numpy.int64] | None = None, steps: typing.Annotated[numpy.typing.ArrayLike, numpy.uint32] | None = None, traversed: typing.Annotated[numpy.typing.ArrayLike, numpy.float64] | None = None) -> None:
-        ...
+        """
+        Hits(hit, t, position, normal, label, voxel, steps, traversed): each field None or one entry per
+        ray, (N,) or, for position, normal and voxel, (N, 3); a ValueError names a field that differs.
+        """
     def __len__(self) -> int:
         ...
     @property
@@ -339,6 +342,7 @@ ALGORITHMS: tuple = ('fvt', 'cd', 'cd_tabulated', 'cd_scaled', 'octree')
 CAST_OUTPUTS: tuple = ('hit', 't', 'position', 'normal', 'label', 'voxel', 'steps', 'traversed')
 DEFAULT_RENDER_OUTPUTS: tuple = ('shaded', 'depth', 'position', 'normal', 'label')
 MAX_LABEL: int = 2147483647
+MAX_RESOLUTION: int = 16777216
 MAX_SAMPLES: int = 64
 MAX_VOXELS: int = 1099511627776
 MODES: tuple = ('zero_order', 'trilinear_center', 'trilinear_vertex', 'smooth')

@@ -30,7 +30,7 @@ DEFAULT_OUTPUTS = DEFAULT_RENDER_OUTPUTS
 #: surface from labels (the core's Scene.from_gray refuses it).
 GRAY_MODES = tuple(m for m in MODES if m != "smooth")
 
-#: The largest value of the core's C ``int`` parameters (threads, a camera's width and height).
+#: The largest value of the core's C ``int`` parameters (threads, samples).
 INT_MAX = 2**31 - 1
 #: The largest render / ray seed (the core's uint64).
 SEED_MAX = 2**64 - 1

@@ -1,6 +1,5 @@
 """Typed results of the Python face: ``RenderResult`` of ``Scene.render`` and its ``PointCloud``.
-(``Hits`` of ``Scene.cast`` and ``RenderStats`` are the core's own typed classes, see _core.pyi;
-``Hits(...)`` made in Python has its lengths checked here.)"""
+(``Hits`` of ``Scene.cast`` and ``RenderStats`` are the core's own typed classes, see _core.pyi.)"""
 
 from __future__ import annotations
 
@@ -8,7 +7,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import _core
 from ._core import RenderStats
 from ._palette import label_colors
 
@@ -59,28 +57,3 @@ class RenderResult:
             color=color,
             pixel=np.stack([cols, rows], axis=1).astype(np.int32),
         )
-
-
-_core_hits_init = _core.Hits.__init__
-
-
-def _hits_init(
-    self, hit=None, t=None, position=None, normal=None, label=None, voxel=None, steps=None, traversed=None
-) -> None:
-    """``cdray.Hits(hit, t, position, normal, label, voxel, steps, traversed)``: each field None or
-    N entries ((N,) or, for position, normal and voxel, (N, 3)); a ValueError names the field
-    whose length differs. (Installed on the core's class, so that ``Scene.cast``'s results stay
-    instances of ``cdray.Hits``.)"""
-    fields = dict(
-        hit=hit, t=t, position=position, normal=normal, label=label, voxel=voxel, steps=steps, traversed=traversed
-    )
-    shapes = {k: np.shape(v) for k, v in fields.items() if v is not None}
-    n = next((s[0] for s in shapes.values() if s), 0)
-    for k, s in shapes.items():
-        want = (n, 3) if k in ("position", "normal", "voxel") else (n,)
-        if s != want:
-            raise ValueError(f"Hits: {k} has shape {s}, expected {want} (every field has one entry per ray)")
-    _core_hits_init(self, *fields.values())
-
-
-_core.Hits.__init__ = _hits_init  # type: ignore[method-assign]

@@ -52,11 +52,17 @@ inline constexpr Algorithm kAlgorithms[] = {Algorithm::FVT, Algorithm::CD, Algor
 inline constexpr int kMaxSamples = 64;                 // n x n rays per pixel: n <= kMaxSamples
 inline constexpr std::int64_t kMaxLabel = 2147483647;  // 2^31 - 1, the largest label of a uint32 grid
 inline constexpr double kMaxVoxels = 1099511627776.0;  // 2^40: one byte each is 1 TiB
+// A camera's width or height, and a render tile's side: 2^24 pixels (Blender's resolution_x is at
+// most 65536 before its percentage), so that pixel and tile arithmetic in int never overflows.
+inline constexpr int kMaxResolution = 1 << 24;
 
 Mode parse_mode(const std::string& s);
 Algorithm parse_algorithm(const std::string& s);
 const char* mode_name(Mode m);
 const char* algorithm_name(Algorithm a);
+
+// A double as error messages print it: every digit that tells it apart (17 significant).
+std::string format_double(double v);
 
 // Bad input from the caller: becomes ValueError in Python.
 struct InvalidArgument : std::invalid_argument {
