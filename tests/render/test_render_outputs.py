@@ -185,3 +185,13 @@ def test_rays_are_cast_only_for_what_is_asked(cam_name):
             s = LABEL_SCENE.render(cam, outputs=outputs, samples=2, coherence=coherence).stats
             assert s.rays_cast + s.rays_skipped == per_pixel * n, (outputs, coherence, s)
             assert s.pixels == n
+
+
+def test_unpremultiply():
+    """Straight alpha from premultiplied RGBA; anything but (..., 4) values is a ValueError naming
+    the shape (before: numpy's broadcast error)."""
+    out = cdray.unpremultiply(np.array([[0.25, 0.5, 0.0, 0.5], [0.3, 0.3, 0.3, 0.0]]))
+    np.testing.assert_array_equal(out, [[0.5, 1.0, 0.0, 0.5], [0.0, 0.0, 0.0, 0.0]])
+    for bad in (np.zeros((4, 3)), np.zeros(()), np.zeros((2, 4, 5))):
+        with pytest.raises(ValueError, match=r"shape \(\.\.\., 4\)"):
+            cdray.unpremultiply(bad)

@@ -68,5 +68,7 @@ def unpremultiply(rgba) -> np.ndarray:
     """Straight-alpha copy (float64) of premultiplied RGBA (..., 4) such as ``shaded``: colour
     divided by alpha where alpha > 0, black where it is 0."""
     f = np.asarray(rgba, dtype=np.float64)
+    if f.ndim < 1 or f.shape[-1] != 4:
+        raise ValueError(f"unpremultiply: expected RGBA values of shape (..., 4), got shape {f.shape}")
     a = f[..., 3:4]
     return np.concatenate([np.where(a > 0, f[..., :3] / np.maximum(a, 1e-12), 0.0), a], axis=-1)
