@@ -112,6 +112,16 @@ def test_gray_dtypes(mode):
         assert not F, F.report()
 
 
+def test_masked_array_is_refused():
+    """A masked array's mask would be dropped silently by np.asarray: refused, with the fill named."""
+    v = np.ma.masked_array(np.ones((4, 4, 4), np.uint8), mask=np.zeros((4, 4, 4), bool))
+    with pytest.raises(TypeError, match=r"masked array.*filled\(0\)"):
+        cdray.Scene(v)
+    with pytest.raises(TypeError, match="masked array"):
+        cdray.Scene(v.astype(np.float32), threshold=0.5)
+    cdray.Scene(v.filled(0))
+
+
 @pytest.mark.parametrize("mode", ["zero_order", "trilinear_center", "trilinear_vertex"])
 def test_gray_background_rule_near_the_lowest_double(mode):
     """Below -DBL_MAX / 2 the rule's t - max(|t|, 1) overflows: a clear error when the rule is

@@ -85,6 +85,11 @@ class Scene:
         spacing=None,
         origin=None,
     ):
+        if isinstance(volume, np.ma.MaskedArray):
+            raise TypeError(
+                "volume is a masked array, whose mask the scene would ignore: fill it first, e.g. "
+                "volume.filled(0) for labels (0 = background) or volume.filled(np.nan) for gray levels"
+            )
         if not isinstance(volume, np.ndarray):
             volume = np.asarray(volume)
         if volume.ndim != 3:
