@@ -158,7 +158,15 @@ class CDRAY_OT_import_volume(bpy.types.Operator, ImportHelper):
         self.report({"ERROR"}, importing.import_error_message(path, exc) if path else str(exc))
 
     def _finish(self, context, read):
-        made = [volumes.create_volume_object(context, imp) for imp in read]
+        made = []
+        try:
+            for imp in read:
+                made.append(volumes.create_volume_object(context, imp))
+        except _READ_ERRORS as exc:  # e.g. a placement Blender cannot hold: none of the files is imported
+            for obj in made:
+                volumes.remove_volume_object(obj)
+            self.report({"ERROR"}, str(exc))
+            return {"CANCELLED"}
         for obj, imp in zip(made, read, strict=True):
             what = f"{len(imp.rows)} labels" if imp.kind == "labels" else f"gray, Otsu threshold {imp.otsu:.6g}"
             self.report(

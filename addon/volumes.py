@@ -18,7 +18,7 @@ import bpy
 import numpy as np
 from mathutils import Matrix
 
-from .core import cache, labels, paths, placement, source, stamp
+from .core import cache, importing, labels, paths, placement, source, stamp
 
 _KIND_TO_IO = {"LABELS": "labels", "GRAY": "gray"}
 _IO_TO_KIND = {v: k for k, v in _KIND_TO_IO.items()}
@@ -150,6 +150,10 @@ def create_volume_object(context, imported) -> "bpy.types.Object":
         obj = bpy.data.objects.new(imported.name, mesh)
         obj.display_type = "WIRE"  # (an edges-only box: no engine draws it; the CDRAY engine renders the volume)
         obj.matrix_world = Matrix(imported.matrix_world.tolist())
+        # (matrix_basis is rebuilt from location, rotation and scale: what every evaluation will give)
+        problem = placement.matrix_problem(imported.matrix_world, np.array(obj.matrix_basis))
+        if problem:
+            raise importing.volume_error(imported.path, problem)
         props = obj.cdray
         props.is_volume = True
         props.filepath = paths.stored_path(
@@ -186,6 +190,19 @@ def create_volume_object(context, imported) -> "bpy.types.Object":
         except RuntimeError:  # the collection is excluded from the view layer: nothing to select
             pass
     return obj
+
+
+def remove_volume_object(obj) -> None:
+    """Remove a volume object made by ``create_volume_object`` (its box mesh with it, when unused) and
+    its cache entry."""
+    mesh = obj.data
+    try:
+        cache.CACHE.discard(source_path(obj), io_kind(obj))
+    except source.SourceMissing:
+        pass
+    bpy.data.objects.remove(obj)
+    if mesh is not None and mesh.users == 0:
+        bpy.data.meshes.remove(mesh)
 
 
 def reload_volume(obj) -> tuple:

@@ -63,6 +63,7 @@ class ImportedVolume:
     rows: list = field(default_factory=list)  # [LabelRow], labels only
     otsu: float | None = None  # gray only
     value_range: tuple[float, float] = (0.0, 0.0)
+    placement_warnings: list = field(default_factory=list)  # what the object's transform cannot hold
 
     @property
     def notes(self) -> list:
@@ -71,7 +72,7 @@ class ImportedVolume:
 
     @property
     def warnings(self) -> list:
-        return list(self.volume.warnings)
+        return list(self.volume.warnings) + list(self.placement_warnings)
 
     @property
     def kind(self) -> str:
@@ -150,6 +151,9 @@ def read_for_import(
         stamp=record,
         value_range=value_range(volume.data),
     )
+    sheared = placement.shear_warning(matrix)
+    if sheared:
+        out.placement_warnings.append(sheared)
     if volume.kind == "labels":
         out.rows = _labels.rows_of(volume)
     else:

@@ -34,6 +34,62 @@ def object_matrix(affine, unit_scale: float = DEFAULT_UNIT_SCALE) -> np.ndarray:
     return s @ a
 
 
+#: Relative change of a voxel axis's length or of the origin beyond float32 rounding (about 1e-7):
+#: setting ``matrix_world`` changed more than that, so Blender cannot hold the matrix.
+MATRIX_TOLERANCE = 1e-4
+#: Angle (degrees) between two voxel axes and 90 beyond which an affine counts as sheared.
+SHEAR_DEGREES = 1e-3
+
+
+def shear_degrees(matrix) -> float:
+    """How far (degrees) the voxel axes of ``matrix`` are from perpendicular, the largest of the
+    three pairs: 0 for rotation x scale, which is what an object's transform (location, rotation,
+    scale) holds; a sheared matrix loses its shear when set as ``matrix_world``."""
+    m = np.asarray(matrix, dtype=np.float64)[:3, :3]
+    lengths = np.linalg.norm(m, axis=0)
+    if not (np.all(np.isfinite(lengths)) and np.all(lengths > 0)):
+        return 0.0
+    u = m / lengths
+    cos = float(np.abs(u.T @ u - np.eye(3)).max())
+    return float(np.degrees(np.arcsin(min(cos, 1.0))))
+
+
+def shear_warning(matrix) -> str | None:
+    """What the import says about a sheared index -> world matrix, or None."""
+    deg = shear_degrees(matrix)
+    if deg <= SHEAR_DEGREES:
+        return None
+    return (
+        f"the file's voxel axes are {deg:.3g} degrees from perpendicular (a sheared affine, e.g. a tilted "
+        "CT gantry); a Blender object's transform has no shear, so the volume is placed without it and "
+        "is not exactly where the file puts it"
+    )
+
+
+def matrix_problem(wanted, got) -> str | None:
+    """Why ``got`` (an object's ``matrix_world`` read back after setting ``wanted``) does not hold
+    ``wanted``, or None. Blender keeps the transform in single precision as location, rotation and
+    scale: the lengths of the voxel axes and the origin must come back to float32 rounding (the
+    shear, which it drops, is ``shear_warning``'s matter)."""
+    w = np.asarray(wanted, dtype=np.float64)
+    g = np.asarray(got, dtype=np.float64)
+    wl, gl = np.linalg.norm(w[:3, :3], axis=0), np.linalg.norm(g[:3, :3], axis=0)
+    reach = max(float(np.abs(w[:3, 3]).max()), float(wl.max()))
+    kept = (
+        np.all(np.isfinite(g))
+        and np.all(np.abs(gl - wl) <= MATRIX_TOLERANCE * wl)
+        and np.all(np.abs(g[:3, 3] - w[:3, 3]) <= MATRIX_TOLERANCE * reach)
+    )
+    if kept:
+        return None
+    return (
+        f"Blender's object transform (single precision) cannot hold this placement: voxel axes "
+        f"{', '.join(f'{v:.3g}' for v in wl)} Blender units long (the file's voxel size x the import "
+        f"scale) came out as {', '.join(f'{v:.3g}' for v in gl)}; import with a Scale that brings them "
+        "nearer 1"
+    )
+
+
 def box_corners(shape) -> np.ndarray:
     """(8, 3) local corners of the voxel cubes' box, corner ``c`` = (x bit 1, y bit 2, z bit 4)."""
     n = np.asarray(shape, dtype=np.float64)

@@ -221,6 +221,25 @@ def test_object_matrix_and_box(core):
         pl.object_matrix(a, 0.0)
 
 
+def test_shear_and_matrix_problem(core):
+    pl = core.placement
+    assert pl.shear_degrees(oblique_affine()) < 1e-6  # rotation x scale: no shear
+    assert pl.shear_warning(oblique_affine()) is None
+    sheared = np.array([[1.0, 0.5, 0, 3], [0, 1.0, 0, 2], [0, 0.3, 2.0, 1], [0, 0, 0, 1]])
+    deg = pl.shear_degrees(sheared)
+    assert 20 < deg < 30  # the axes 0 and 1 are at 63.4 degrees
+    assert "perpendicular" in pl.shear_warning(sheared)
+    a = pl.object_matrix(oblique_affine(), 0.02)
+    assert pl.matrix_problem(a, a.astype(np.float32)) is None  # float32 rounding is fine
+    big = np.diag([1e20, 1e20, 1e20, 1.0])
+    assert "single precision" in pl.matrix_problem(big, np.diag([np.inf, np.inf, np.inf, 1.0]))
+    tiny = np.diag([1e-30, 1e-30, 1e-30, 1.0])
+    assert "single precision" in pl.matrix_problem(tiny, np.diag([0.0, 0.0, 0.0, 1.0]))
+    moved = a.copy()
+    moved[0, 3] += 1.0
+    assert pl.matrix_problem(a, moved) is not None
+
+
 # --- labels ---------------------------------------------------------------------------------
 
 

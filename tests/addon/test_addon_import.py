@@ -267,3 +267,40 @@ def test_failure_while_creating_the_object_leaves_nothing(bpy, scene, addon, lab
         bpy.ops.cdray.import_volume(filepath=str(label_files["npy"][0]))
     assert counts(bpy) == before
     assert len(addon.core.cache.CACHE) == 0
+
+
+@pytest.mark.parametrize("spacing", [1e20, 1e-30])
+def test_placement_blender_cannot_hold_is_an_error(bpy, scene, addon, tmp_path, label_files, spacing):
+    """Voxel sizes whose matrix_world overflows (inf) or underflows (0) Blender's single-precision
+    transform were imported with that broken matrix; now nothing is imported and the error says why,
+    also when other files of the same import are fine."""
+    path, _ = write_nrrd(tmp_path / "far.nrrd", label_phantom(), diagonal_affine((spacing,) * 3))
+    before = counts(bpy)
+    with pytest.raises(RuntimeError, match="far.nrrd: Blender's object transform .single precision."):
+        bpy.ops.cdray.import_volume(filepath=str(path), unit_scale=1.0)
+    assert counts(bpy) == before
+    good = label_files["nii"][0]
+    os.link(good, tmp_path / "good.nii")
+    with pytest.raises(RuntimeError, match="single precision"):
+        bpy.ops.cdray.import_volume(
+            directory=str(tmp_path), files=[{"name": "good.nii"}, {"name": "far.nrrd"}], unit_scale=1.0
+        )
+    assert counts(bpy) == before
+    assert len(addon.core.cache.CACHE) == 0
+    with pytest.raises(ValueError, match="single precision"):
+        addon.api.import_volume(path, unit_scale=1.0)
+    assert counts(bpy) == before
+
+
+def test_sheared_affine_is_imported_with_a_warning(bpy, scene, addon, tmp_path):
+    """A sheared affine (its shear is dropped by Blender's object transform) said nothing."""
+    from addon_helpers import write_nifti
+
+    sheared = np.array([[1.0, 0.5, 0, 3], [0, 1.0, 0, 2], [0, 0.3, 2.0, 1], [0, 0, 0, 1]])
+    path, _ = write_nifti(tmp_path / "tilted.nii.gz", label_phantom(), sheared)
+    assert bpy.ops.cdray.import_volume(filepath=str(path), unit_scale=1.0) == {"FINISHED"}
+    notes = bpy.context.active_object.cdray.import_notes
+    assert "warning:" in notes and "degrees from perpendicular" in notes, notes
+    path, _ = write_nifti(tmp_path / "straight.nii.gz", label_phantom(), oblique_affine())
+    assert bpy.ops.cdray.import_volume(filepath=str(path), unit_scale=1.0) == {"FINISHED"}
+    assert "perpendicular" not in bpy.context.active_object.cdray.import_notes
