@@ -35,7 +35,7 @@ import numpy as np
 
 from . import camera_render, frame_change, volumes
 from .core import buffers, importing, placement
-from .core.frames import parse_frames
+from .core.frames import MIN_RENDER_FRAME, check_frames, parse_frames
 from .core.frames import runs as frame_runs
 from .core.job import JobCancelled
 
@@ -157,8 +157,9 @@ def cast_camera(
     """
     if frame is not None:
         scene = scene or bpy.context.scene
+        (frame,) = _frames((frame,))
         with frame_change.suppressed():
-            scene.frame_set(int(frame))
+            scene.frame_set(frame)
     request = camera_render.gather_request(
         scene,
         camera,
@@ -188,6 +189,14 @@ def cast_camera(
     )
 
 
+def _frames(frames) -> list[int]:
+    """``frames`` (ints or a spec) checked against Blender's frame range (``CastError``)."""
+    try:
+        return parse_frames(frames) if isinstance(frames, str) else check_frames(frames)
+    except (TypeError, ValueError) as exc:
+        raise CastError(str(exc)) from None
+
+
 def frame_path(pattern, frame: int, scene=None) -> str:
     """The file of ``frame`` for the output path ``pattern``, by Blender's own rule
     (``RenderSettings.frame_path``): the last run of ``#`` in the file name becomes the frame
@@ -209,8 +218,7 @@ def cast_frames(frames, pattern, scene=None, *, log=None, **cast_kwargs) -> list
     image of each as a PNG at ``frame_path(pattern, frame)``; returns the paths. Other keywords
     go to ``cast_camera`` (default outputs: the image only)."""
     scene = scene or bpy.context.scene
-    if isinstance(frames, str):
-        frames = parse_frames(frames)
+    frames = _frames(frames)
     cast_kwargs.setdefault("outputs", ("image",))
     written = []
     for f in frames:
@@ -234,8 +242,13 @@ def render_frames(frames, pattern, scene=None, *, engine="CDRAY", update_on_fram
     Colour management is the scene's, as for any render. Returns the files written. The scene's
     frame range, output path, format and engine are put back afterwards."""
     scene = scene or bpy.context.scene
-    if isinstance(frames, str):
-        frames = parse_frames(frames)
+    frames = _frames(frames)
+    try:
+        check_frames(frames, MIN_RENDER_FRAME)
+    except ValueError as exc:  # (Scene.frame_start would clamp it: other frames rendered, under other names)
+        raise CastError(
+            f"{exc}: a render's frame range starts at {MIN_RENDER_FRAME} (cast_frames casts negative frames)"
+        ) from None
     r, s = scene.render, scene.cdray_cast
     saved = (scene.frame_start, scene.frame_end, scene.frame_step, r.filepath, r.engine, s.update_on_frame_change)
     fmt = _FORMATS.get(os.path.splitext(os.fspath(pattern))[1].lower())

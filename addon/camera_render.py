@@ -141,7 +141,7 @@ class RenderRequest:
         )
 
 
-def _cdray_name(value, names, what) -> str:
+def cdray_name(value, names, what) -> str:
     """cdray's name (``"trilinear_center"``) from a property-style (``"TRILINEAR_CENTER"``) or
     cdray-style one; ``names``: cdray's list (``cdray.MODES``, ``cdray.ALGORITHMS``)."""
     name = str(value).lower()
@@ -236,8 +236,8 @@ def gather_request(
         bad = [getattr(o, "name", repr(o)) for o in objs if not volumes.is_volume(o)]
         if bad or not objs:
             raise RenderError(f"not a cdray volume: {', '.join(bad)}" if bad else "no volume given")
-    mode = _cdray_name(s.mode if mode is None else mode, cdray.MODES, "surface mode")
-    algorithm = _cdray_name(s.algorithm if algorithm is None else algorithm, cdray.ALGORITHMS, "algorithm")
+    mode = cdray_name(s.mode if mode is None else mode, cdray.MODES, "surface mode")
+    algorithm = cdray_name(s.algorithm if algorithm is None else algorithm, cdray.ALGORITHMS, "algorithm")
     samples = int(s.samples if samples is None else samples)
     if not 1 <= samples <= cdray.MAX_SAMPLES:
         raise RenderError(f"samples must be in 1 .. {cdray.MAX_SAMPLES}, not {samples}")

@@ -116,6 +116,29 @@ def parse_args(argv=None):
     return ap.parse_args(argv)
 
 
+#: What a cast or render raises for a problem of the data or the output (the readers' and the core's
+#: errors, a file that cannot be written, too little memory, a render that failed): said, exit 1.
+RUN_ERRORS = (ValueError, OSError, MemoryError, RuntimeError)
+#: ``RenderSettings.resolution_percentage``'s range (Blender clamps other values silently).
+PERCENTAGE_RANGE = (1, 32767)
+
+
+def _set_cast_settings(mod, scene, args) -> None:
+    """--mode, --algorithm and --samples into the scene's cast settings (what the engine and the
+    frame-change handlers use), checked as a cast checks them (``CastError``)."""
+    import cdray
+
+    s = scene.cdray_cast
+    for name, names, what in (("mode", cdray.MODES, "surface mode"), ("algorithm", cdray.ALGORITHMS, "algorithm")):
+        value = getattr(args, name)
+        if value is not None:
+            setattr(s, name, mod.camera_render.cdray_name(value, names, what).upper())
+    if args.samples is not None:
+        if not 1 <= args.samples <= cdray.MAX_SAMPLES:
+            raise mod.api.CastError(f"samples must be in 1 .. {cdray.MAX_SAMPLES}, not {args.samples}")
+        s.samples = args.samples
+
+
 def _frames(mod, args, scene, camera, vols) -> int:
     """The --frames run: every frame cast or rendered, the time per frame printed."""
     try:
@@ -133,16 +156,20 @@ def _frames(mod, args, scene, camera, vols) -> int:
                 frames, out, scene, volume=vols, mode=args.mode, algorithm=args.algorithm, samples=args.samples
             )
         else:
-            s = scene.cdray_cast
-            for name in ("mode", "algorithm", "samples"):
-                value = getattr(args, name)
-                if value is not None:
-                    setattr(s, name, value.upper() if isinstance(value, str) else value)
+            if vols is not None:
+                raise mod.api.CastError(
+                    f"--volume casts with --render cast only; --render {args.render} renders "
+                    "the volumes enabled for rendering"
+                )
+            _set_cast_settings(mod, scene, args)
             engine = "CDRAY" if args.render == "engine" else None
             written = mod.api.render_frames(frames, out, scene, engine=engine, update_on_frame_change=engine is None)
     except mod.api.CastError as exc:
         print(f"[cdray] error: {exc}", file=sys.stderr)
         return 2
+    except RUN_ERRORS as exc:
+        print(f"[cdray] error: {exc}", file=sys.stderr)
+        return 1
     seconds = time.perf_counter() - t0
     r = scene.render
     _say(
@@ -162,13 +189,24 @@ def main(argv=None) -> int:
     if args.frames is not None and args.save_blend:
         print("[cdray] error: --save-blend saves a single cast: leave out --frames", file=sys.stderr)
         return 2
+    if args.percentage is not None and not PERCENTAGE_RANGE[0] <= args.percentage <= PERCENTAGE_RANGE[1]:
+        print(
+            f"[cdray] error: --percentage must be in {PERCENTAGE_RANGE[0]} .. {PERCENTAGE_RANGE[1]}, not "
+            f"{args.percentage}",
+            file=sys.stderr,
+        )
+        return 2
     import bpy
 
     mod, cleanup = (enable_source_addon if args.addon == "source" else enable_installed_addon)(bpy)
     try:
         _say(f"add-on {mod.__name__} ({os.path.dirname(mod.__file__)}), Blender {bpy.app.version_string}")
-        if bpy.ops.wm.open_mainfile(filepath=str(blend.resolve())) != {"FINISHED"}:
-            print(f"[cdray] error: could not open {blend}", file=sys.stderr)
+        try:
+            opened = bpy.ops.wm.open_mainfile(filepath=str(blend.resolve()))
+        except RuntimeError as exc:  # (not a .blend, a damaged one)
+            opened = str(exc).removeprefix("Error: ").strip()
+        if opened != {"FINISHED"}:
+            print(f"[cdray] error: could not open {blend}: {opened}", file=sys.stderr)
             return 2
         scene = bpy.context.scene
         camera = None
@@ -200,10 +238,13 @@ def main(argv=None) -> int:
                 outputs=outputs,
                 log=_say,
             )
+            png = res.write_png(args.out)
         except mod.api.CastError as exc:
             print(f"[cdray] error: {exc}", file=sys.stderr)
             return 2
-        png = res.write_png(args.out)
+        except RUN_ERRORS as exc:
+            print(f"[cdray] error: {exc}", file=sys.stderr)
+            return 1
         r = res.render
         hits = int((r.label != 0).sum())
         _say(
@@ -212,9 +253,13 @@ def main(argv=None) -> int:
         )
         if args.save_blend:
             out = Path(args.save_blend).resolve()
-            out.parent.mkdir(parents=True, exist_ok=True)
-            mod.output.pack_images(res.images.values())
-            bpy.ops.wm.save_as_mainfile(filepath=str(out), compress=True)
+            try:
+                out.parent.mkdir(parents=True, exist_ok=True)
+                mod.output.pack_images(res.images.values())
+                bpy.ops.wm.save_as_mainfile(filepath=str(out), compress=True)
+            except RUN_ERRORS as exc:
+                print(f"[cdray] error: --save-blend {out}: {exc}", file=sys.stderr)
+                return 1
             _say(
                 f"wrote {out} (point cloud {res.points.name!r}: {len(res.points.data.points):,} points; "
                 f"images {', '.join(sorted(i.name for i in res.images.values()))})"

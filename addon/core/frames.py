@@ -12,6 +12,12 @@ from __future__ import annotations
 
 import re
 
+#: Blender's frame limits (``MAXFRAME``): ``Scene.frame_set`` clamps a frame beyond them, so frame
+#: 2000000 would be cast at 1048574 and written under the name of 2000000.
+MAX_FRAME = 1048574
+#: The first frame a render can start at (``Scene.frame_start``'s minimum); casts take negative frames.
+MIN_RENDER_FRAME = 0
+
 _RANGE = re.compile(r"^\s*(-?\d+)\s*(?:(?:\.\.|-)\s*(-?\d+)\s*)?(?::\s*(\d+)\s*)?$")
 
 
@@ -31,9 +37,27 @@ def parse_frames(spec: str) -> list[int]:
             raise ValueError(f"frame step must be >= 1 in {part.strip()!r}")
         if last < first:
             raise ValueError(f"frame range {part.strip()!r} ends before it starts")
+        check_frames((first, last))
         for f in range(first, last + 1, step):
             frames[f] = None
     return list(frames)
+
+
+def check_frames(frames, minimum: int = -MAX_FRAME) -> list[int]:
+    """``frames`` as ints, each in ``minimum`` .. ``MAX_FRAME`` (Blender clamps the others to the
+    limit silently); ValueError names the first that is not."""
+    out = []
+    for f in frames:
+        try:
+            n = int(f)
+        except (TypeError, ValueError, OverflowError):  # (OverflowError: an infinite float)
+            n = None
+        if n is None or n != f or isinstance(f, bool):
+            raise ValueError(f"a frame must be an integer, not {f!r}")
+        if not minimum <= n <= MAX_FRAME:
+            raise ValueError(f"frame {n} is outside Blender's frames {minimum} .. {MAX_FRAME}")
+        out.append(n)
+    return out
 
 
 def runs(frames) -> list[tuple[int, int]]:

@@ -69,6 +69,37 @@ def test_bad_frames_say_what_is_wrong(tmp_path):
     assert proc.returncode == 2 and "--save-blend" in proc.stderr
 
 
+def test_bad_frame_settings_say_what_is_wrong(tmp_path):
+    """Frames beyond Blender's range were clamped (frame 2000000 cast at 1048574 and written as
+    2000000; negative frames rendered as frame 0, then a traceback); the engine route's --mode
+    was a TypeError traceback, its --samples clamped, its --volume ignored."""
+    out = tmp_path / "out"
+    cases = [
+        (("--frames=2000000",), "frame 2000000 is outside Blender's frames -1048574 .. 1048574"),
+        (("--frames=-2..-1", "--render", "engine"), "a render's frame range starts at 0"),
+        (("--frames", "1", "--render", "engine", "--mode", "bogus"), "unknown surface mode 'bogus'"),
+        (("--frames", "1", "--render", "scene", "--algorithm", "x"), "unknown algorithm 'x'"),
+        (("--frames", "1", "--render", "engine", "--samples", "0"), "samples must be in 1 .. "),
+        (("--frames", "1", "--render", "engine", "--volume", "spheres"), "--volume casts with --render cast only"),
+    ]
+    for args, message in cases:
+        proc = cli(tmp_path, SAMPLE, *args, "--out", out / "f_####.png", "--percentage", 5)
+        assert proc.returncode == 2 and message in proc.stderr and "Traceback" not in proc.stderr, (args, proc.stderr)
+    assert not out.exists()
+
+
+def test_api_frames_outside_blenders_range(bpy, scene, addon, tmp_path):
+    assert bpy.ops.wm.open_mainfile(filepath=str(SAMPLE)) == {"FINISHED"}
+    api = addon.api
+    with pytest.raises(api.CastError, match="frame 1048575 is outside"):
+        api.cast_camera(frame=1048575)
+    with pytest.raises(api.CastError, match="frame -1048575 is outside"):
+        api.cast_frames([1, -1048575], str(tmp_path / "c_#.png"))
+    with pytest.raises(api.CastError, match="starts at 0"):
+        api.render_frames([-1, 0], str(tmp_path / "r_#.png"))
+    assert not list(tmp_path.iterdir())
+
+
 def test_engine_png_matches_the_cast_png_with_the_standard_view(bpy, scene, addon, tmp_path):
     """The engine's frames go through Blender's colour management: with the Standard view
     transform and a transparent film they are the cast's PNG (to one 8-bit step)."""

@@ -86,3 +86,20 @@ def test_cli_says_what_is_wrong(tmp_path):
     proc = cli(tmp_path, SAMPLE, "--out", tmp_path / "x.png", "--camera", "Sun")
     assert proc.returncode == 2 and "'Sun' is not a camera object" in proc.stderr
     assert not (tmp_path / "x.png").exists()
+
+
+@pytest.mark.slow
+def test_cli_bad_input_is_an_error_not_a_traceback(tmp_path):
+    """A file that is not a .blend, a percentage Blender would clamp, and a PNG that cannot be
+    written were tracebacks (or, for the percentage, a silently different resolution)."""
+    proc = cli(tmp_path, ROOT / "README.md", "--out", tmp_path / "x.png")
+    assert proc.returncode == 2 and "could not open" in proc.stderr and "Traceback" not in proc.stderr, proc.stderr
+    for pct in ("0", "-5", "40000"):
+        proc = cli(tmp_path, SAMPLE, "--out", tmp_path / "x.png", "--percentage", pct)
+        assert proc.returncode == 2 and f"--percentage must be in 1 .. 32767, not {pct}" in proc.stderr, proc.stderr
+    assert not (tmp_path / "x.png").exists()
+    folder = tmp_path / "a_folder.png"
+    folder.mkdir()
+    proc = cli(tmp_path, SAMPLE, "--out", folder, "--percentage", 5)
+    assert proc.returncode == 1 and "Traceback" not in proc.stderr, proc.stderr
+    assert "[cdray] error:" in proc.stderr and "a_folder.png" in proc.stderr

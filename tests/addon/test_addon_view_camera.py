@@ -50,7 +50,16 @@ def test_frames_spec(core):
     assert frames.parse_frames("1..3, 7,10-14:2") == [1, 2, 3, 7, 10, 12, 14]
     assert frames.parse_frames("-2..1,3,1") == [-2, -1, 0, 1, 3]
     assert frames.runs([1, 2, 3, 7, 10, 11, 5]) == [(1, 3), (7, 7), (10, 11), (5, 5)]
-    for bad, msg in (("", "no frames"), ("4-1", "ends before"), ("1-x", "bad frame range"), ("1-9:0", "step")):
+    assert frames.parse_frames("-1048574,1048574") == [-1048574, 1048574]  # Blender's limits
+    assert frames.check_frames([3, 2.0]) == [3, 2]
+    for bad, msg in (("1.5", "integer"), (True, "integer")):
+        with pytest.raises(ValueError, match=msg):
+            frames.check_frames([bad])
+    with pytest.raises(ValueError, match="frame -1 is outside Blender's frames 0 .. 1048574"):
+        frames.check_frames([0, -1], minimum=0)
+    cases = (("", "no frames"), ("4-1", "ends before"), ("1-x", "bad frame range"), ("1-9:0", "step"))
+    cases += (("1-100000000", "frame 100000000 is outside"), ("-2000000..1", "frame -2000000 is outside"))
+    for bad, msg in cases:
         with pytest.raises(ValueError, match=msg):
             frames.parse_frames(bad)
 
