@@ -163,6 +163,8 @@ def _volume_task(obj, mode, threshold_override, depsgraph) -> _job.VolumeTask:
         labels, kind = None, "gray"
     else:
         labels = tuple(volumes.visible_labels(obj))
+        if not len(props.labels):
+            raise RenderError(f"{obj.name}: the volume holds no label (every sample is 0): there is no surface to cast")
         if not labels:
             raise RenderError(f"{obj.name}: every label is hidden (show some in the cdray panel's label list)")
         colors = volumes.label_colors(obj)

@@ -113,3 +113,15 @@ def test_cast_panel_draws_in_every_state(bpy, scene, addon, tmp_path):
     assert ("prop", "threshold") in draw(bpy, panel, bpy.context)
     bpy.data.objects.remove(cam)
     assert ("label", "No usable camera") in draw(bpy, panel, bpy.context)
+
+
+def test_a_volume_without_labels_says_so(bpy, scene, addon, tmp_path):
+    """An all-zero label volume was reported as 'every label is hidden (show some ...)'."""
+    import numpy as np
+
+    obj = import_phantom(bpy, tmp_path, data=np.zeros((4, 5, 6), np.uint8), name="empty.nii.gz")
+    assert obj.cdray.kind == "LABELS" and len(obj.cdray.labels) == 0
+    add_camera(bpy, obj)
+    set_resolution(scene, 8, 6)
+    with pytest.raises(RuntimeError, match="empty: the volume holds no label .every sample is 0."):
+        bpy.ops.cdray.cast_camera()
