@@ -82,7 +82,9 @@ def import_volume(
     ``obj.cdray.import_notes``, one a line. ``progress(fraction, message)`` returning False
     cancels (``cdray.io.ReadCancelled``). Raises ``cdray.io.VolumeError`` (a ValueError) on a bad file."""
     context = context or bpy.context
-    imported = importing.read_for_import(os.fspath(path), kind, unit_scale, options=options, progress=progress)
+    imported = importing.read_for_import(
+        volumes.import_source(path), kind, unit_scale, options=options, progress=progress
+    )
     return volumes.create_volume_object(context, imported)
 
 

@@ -134,6 +134,11 @@ class CDRAY_OT_import_volume(bpy.types.Operator, ImportHelper):
         if not paths:
             self.report({"ERROR"}, "No file or folder given")
             return {"CANCELLED"}
+        try:
+            paths = [volumes.import_source(p) for p in paths]
+        except ValueError as exc:
+            self.report({"ERROR"}, str(exc))
+            return {"CANCELLED"}
         job = import_job.ImportJob(
             paths,
             importing.KINDS[self.kind],

@@ -13,6 +13,7 @@ with messages meant for ``Operator.report``.
 """
 
 import json
+import os
 
 import bpy
 import numpy as np
@@ -138,6 +139,18 @@ def set_box(mesh, shape) -> None:
     mesh.clear_geometry()
     mesh.from_pydata(placement.box_corners(shape).tolist(), placement.BOX_EDGES, [])
     mesh.update()
+
+
+def import_source(path) -> str:
+    """The file or folder an import of ``path`` reads: a Blender-relative ``//`` path is taken from
+    the open .blend's folder (``cdray.io.VolumeError`` when the .blend is not saved); other paths as given."""
+    path = os.fspath(path)
+    if not paths.is_relative(path):
+        return path
+    try:
+        return paths.resolve(path, bpy.data.filepath)
+    except ValueError as exc:
+        raise importing.volume_error(path, str(exc).replace(repr(path) + " is", "it is")) from None
 
 
 def create_volume_object(context, imported) -> "bpy.types.Object":

@@ -304,3 +304,22 @@ def test_sheared_affine_is_imported_with_a_warning(bpy, scene, addon, tmp_path):
     path, _ = write_nifti(tmp_path / "straight.nii.gz", label_phantom(), oblique_affine())
     assert bpy.ops.cdray.import_volume(filepath=str(path), unit_scale=1.0) == {"FINISHED"}
     assert "perpendicular" not in bpy.context.active_object.cdray.import_notes
+
+
+# (Blender warns that the operator's filepath property has no "//" support: the operator resolves it)
+@pytest.mark.filterwarnings("ignore:CDRAY_OT_import_volume.filepath:RuntimeWarning")
+def test_blender_relative_import_path(bpy, scene, addon, tmp_path, label_files):
+    """``//name`` (Blender's relative paths) was read as the absolute path ``//name``: 'no such
+    file' next to a saved .blend, and a puzzling one in an unsaved file."""
+    os.link(label_files["nii"][0], tmp_path / "beside.nii")
+    before = counts(bpy)
+    with pytest.raises(ValueError, match="//beside.nii: it is relative to the .blend file, which is not saved"):
+        addon.api.import_volume("//beside.nii")
+    with pytest.raises(RuntimeError, match="which is not saved"):
+        bpy.ops.cdray.import_volume(filepath="//beside.nii")
+    assert counts(bpy) == before
+    assert bpy.ops.wm.save_as_mainfile(filepath=str(tmp_path / "scene.blend")) == {"FINISHED"}
+    obj = addon.api.import_volume("//beside.nii")
+    assert obj.cdray.filepath == "//beside.nii" and len(obj.cdray.labels) == 4
+    assert bpy.ops.cdray.import_volume(filepath="//beside.nii") == {"FINISHED"}
+    assert bpy.context.active_object.cdray.filepath == "//beside.nii"
