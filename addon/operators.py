@@ -313,6 +313,11 @@ class CDRAY_OT_label_visibility(bpy.types.Operator):
 
     def execute(self, context):
         props = context.active_object.cdray
+        if self.action == "ISOLATE" and not 0 <= props.active_label < len(props.labels):
+            self.report(
+                {"ERROR"}, f"No active label to isolate (label row {props.active_label} of {len(props.labels)})"
+            )
+            return {"CANCELLED"}
         for n, item in enumerate(props.labels):
             item.visible = {
                 "SHOW_ALL": True,

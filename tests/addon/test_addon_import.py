@@ -121,6 +121,10 @@ def test_label_visibility_operator(bpy, scene, addon, label_files):
     assert addon.volumes.visible_labels(obj) == []
     bpy.ops.cdray.label_visibility(action="SHOW_ALL")
     assert addon.volumes.visible_labels(obj) == ids
+    obj.cdray.active_label = len(ids)  # (a script's value: no row) hid every label
+    with pytest.raises(RuntimeError, match="No active label to isolate"):
+        bpy.ops.cdray.label_visibility(action="ISOLATE")
+    assert addon.volumes.visible_labels(obj) == ids
 
 
 def test_import_gray_threshold_defaults_to_otsu(bpy, scene, addon, tmp_path):
