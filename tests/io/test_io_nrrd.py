@@ -79,6 +79,17 @@ def test_spacings_only_gives_diagonal(cio, tmp_path):
     np.testing.assert_allclose(vol.affine, np.diag([0.5, 2.0, 3.0, 1.0]))
 
 
+def test_unknown_spacing_is_one_with_a_warning(cio, tmp_path):
+    """NRRD's NaN spacing (none known) on a spatial axis is taken as 1, and the volume says so
+    (before: silently)."""
+    nrrd.write(str(tmp_path / "n.nrrd"), blobs(), {"spacings": [np.nan, 2.0, np.nan]})
+    vol = cio.load(tmp_path / "n.nrrd")
+    np.testing.assert_allclose(vol.affine, np.diag([1.0, 2.0, 1.0, 1.0]))
+    assert vol.warnings == ["no spacing on axis x, z (NaN in 'spacings'): taken as 1"]
+    nrrd.write(str(tmp_path / "d.nrrd"), blobs(), {"spacings": [0.5, 2.0, 3.0]})
+    assert cio.load(tmp_path / "d.nrrd").warnings == []
+
+
 def _write_header(path, fields, tail=""):
     path.write_text("NRRD0004\n" + "".join(f"{k}: {v}\n" for k, v in fields.items()) + tail)
 

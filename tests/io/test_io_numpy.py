@@ -63,3 +63,17 @@ def test_npz_label_names_indexed_by_id(cio, tmp_path):
     )
     vol = cio.load(tmp_path / "n.npz")
     assert vol.labels == {1: cio.LabelInfo("a", (0.5, 0.5, 0.5)), 2: cio.LabelInfo("b", (1.0, 1.0, 1.0))}
+
+
+def test_options_of_other_formats_are_warned_about(cio, tmp_path):
+    """OME-Zarr's level / time / channel / label and DICOM's series given for a file of another
+    format are ignored with a warning each (before: silently); at their defaults, no warning."""
+    np.save(tmp_path / "v.npy", np.zeros((4, 4, 4), np.uint8))
+    assert cio.load(tmp_path / "v.npy", time=0, channel=0).warnings == []
+    vol = cio.load(tmp_path / "v.npy", level=1, time=100, label="cells", series="2")
+    assert vol.warnings == [
+        "level=1 ignored: it is an option of ome-zarr sources, this is npy",
+        "time=100 ignored: it is an option of ome-zarr sources, this is npy",
+        "label='cells' ignored: it is an option of ome-zarr sources, this is npy",
+        "series='2' ignored: it is an option of dicom sources, this is npy",
+    ]

@@ -123,6 +123,26 @@ def _reader(fmt: str):
     return read
 
 
+#: The reader each format option is for, and the options' defaults where they are not None.
+_OPTION_FORMAT = {
+    "level": "ome-zarr",
+    "time": "ome-zarr",
+    "channel": "ome-zarr",
+    "label": "ome-zarr",
+    "series": "dicom",
+}
+_OPTION_DEFAULT = {"time": 0, "channel": 0}
+
+
+def _unused_options(fmt: str, **given) -> list[str]:
+    """Warnings for the format options given (not at their defaults) that ``fmt`` has no use for."""
+    return [
+        f"{k}={v!r} ignored: it is an option of {_OPTION_FORMAT[k]} sources, this is {fmt}"
+        for k, v in given.items()
+        if v != _OPTION_DEFAULT.get(k) and fmt != _OPTION_FORMAT[k]
+    ]
+
+
 def load(
     path: str | PathLike,
     *,
@@ -202,6 +222,8 @@ def load(
         progress=Progress(progress, 0.85, 1.0),
     )
     vol.notes = list(found.get("notes", []))
-    vol.warnings = list(found.get("warnings", []))
+    vol.warnings = list(found.get("warnings", [])) + _unused_options(
+        fmt, level=level, time=time, channel=channel, label=label, series=series
+    )
     vol.options = dict(found.get("options", {}))
     return vol

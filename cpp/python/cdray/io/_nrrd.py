@@ -144,7 +144,7 @@ def _spatial_axes(header: dict, sizes: list[int]) -> list[int]:
     return axes if len(axes) == 3 else [0, 1, 2]
 
 
-def _geometry(path: Path, header: dict, sizes: list[int]) -> tuple[np.ndarray, list[int]]:
+def _geometry(path: Path, header: dict, sizes: list[int], warnings: list[str]) -> tuple[np.ndarray, list[int]]:
     """Affine (in RAS) and the indices of the spatial axes."""
     dim = len(sizes)
     dirs = header.get("space directions")
@@ -168,8 +168,13 @@ def _geometry(path: Path, header: dict, sizes: list[int]) -> tuple[np.ndarray, l
         spacings = np.asarray(header.get("spacings", np.ones(dim)), dtype=np.float64)
         if spacings.shape != (dim,):
             raise volume_error(path, f"{spacings.size} spacings for {dim} axes")
-        spacings = np.where(np.isfinite(spacings), spacings, 1.0)[spatial]
-        affine[:3, :3] = np.diag(spacings)
+        spacings = spacings[spatial]
+        unknown = [k for k in range(3) if not np.isfinite(spacings[k])]
+        if unknown:  # NRRD's NaN: no spacing known for that axis
+            warnings.append(
+                f"no spacing on axis {', '.join('xyz'[k] for k in unknown)} (NaN in 'spacings'): taken as 1"
+            )
+        affine[:3, :3] = np.diag(np.where(np.isfinite(spacings), spacings, 1.0))
     if "space origin" in header:
         org = np.asarray(header["space origin"], dtype=np.float64)
         if org.shape != (3,):
@@ -205,7 +210,8 @@ def read(path: Path, opts) -> dict:
         if endian not in ("little", "big"):
             raise volume_error(path, "NRRD header needs 'endian: little' or 'endian: big' for multi-byte samples")
         dtype = dtype.newbyteorder("<" if endian == "little" else ">")
-    affine, spatial = _geometry(path, header, sizes)
+    warnings: list[str] = []
+    affine, spatial = _geometry(path, header, sizes, warnings)
     others = [i for i in range(dim) if i not in spatial]
     if any(sizes[i] != 1 for i in others):
         raise volume_error(path, f"{dim}-D data of sizes {sizes} is not a 3-D volume")
@@ -232,4 +238,11 @@ def read(path: Path, opts) -> dict:
     if others:
         data = data.reshape([sizes[i] for i in spatial], order="F")
     table = slicer_segments(header)
-    return {"data": data, "affine": affine, "table": table, "hint": "labels" if table else None, "format": "nrrd"}
+    return {
+        "data": data,
+        "affine": affine,
+        "table": table,
+        "hint": "labels" if table else None,
+        "format": "nrrd",
+        "warnings": warnings,
+    }
