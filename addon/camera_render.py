@@ -141,6 +141,16 @@ class RenderRequest:
         )
 
 
+def checked_samples(samples) -> int:
+    """``samples`` (n x n rays per pixel) as an int in 1 .. ``cdray.MAX_SAMPLES`` (``RenderError``)."""
+    import cdray
+
+    samples = int(samples)
+    if not 1 <= samples <= cdray.MAX_SAMPLES:
+        raise RenderError(f"samples must be in 1 .. {cdray.MAX_SAMPLES}, not {samples}")
+    return samples
+
+
 def cdray_name(value, names, what) -> str:
     """cdray's name (``"trilinear_center"``) from a property-style (``"TRILINEAR_CENTER"``) or
     cdray-style one; ``names``: cdray's list (``cdray.MODES``, ``cdray.ALGORITHMS``)."""
@@ -240,9 +250,7 @@ def gather_request(
             raise RenderError(f"not a cdray volume: {', '.join(bad)}" if bad else "no volume given")
     mode = cdray_name(s.mode if mode is None else mode, cdray.MODES, "surface mode")
     algorithm = cdray_name(s.algorithm if algorithm is None else algorithm, cdray.ALGORITHMS, "algorithm")
-    samples = int(s.samples if samples is None else samples)
-    if not 1 <= samples <= cdray.MAX_SAMPLES:
-        raise RenderError(f"samples must be in 1 .. {cdray.MAX_SAMPLES}, not {samples}")
+    samples = checked_samples(s.samples if samples is None else samples)
     if outputs is None:
         outputs = OUTPUT_SETS[s.output]
     outputs = tuple(dict.fromkeys((outputs,) if isinstance(outputs, str) else outputs))

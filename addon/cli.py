@@ -134,9 +134,7 @@ def _set_cast_settings(mod, scene, args) -> None:
         if value is not None:
             setattr(s, name, mod.camera_render.cdray_name(value, names, what).upper())
     if args.samples is not None:
-        if not 1 <= args.samples <= cdray.MAX_SAMPLES:
-            raise mod.api.CastError(f"samples must be in 1 .. {cdray.MAX_SAMPLES}, not {args.samples}")
-        s.samples = args.samples
+        s.samples = mod.camera_render.checked_samples(args.samples)
 
 
 def _frames(mod, args, scene, camera, vols) -> int:
